@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.25)
+project(sinter VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(SINTER_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SINTER_BUILD_BENCH "Build the Google Benchmark targets" ON)
+option(SINTER_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(OpenMP REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(valijson REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wno-unused-parameter)
+if(SINTER_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+# Model version: part of every run's identity (campaign/). Bump when the physics changes results.
+set(SINTER_MODEL_VERSION "1")
+# Where the shipped data tables live at run time (build tree first, then the install prefix).
+set(SINTER_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/solver/data")
+
+add_subdirectory(solver)
+add_subdirectory(campaign)
+add_subdirectory(app)
+
+if(SINTER_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(SINTER_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  endif()
+endif()

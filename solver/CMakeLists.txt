@@ -1,0 +1,7 @@
+# The physics library: no JSON, no SQLite, no campaigns.
+file(GLOB SOLVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(sinter_solver STATIC ${SOLVER_SOURCES})
+target_include_directories(sinter_solver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(sinter_solver PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE OpenSSL::Crypto)
+target_compile_definitions(sinter_solver PUBLIC
+  SINTER_DATA_DIR="${SINTER_DATA_DIR}" SINTER_MODEL_VERSION="${SINTER_MODEL_VERSION}")

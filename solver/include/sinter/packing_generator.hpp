@@ -1,0 +1,56 @@
+#pragma once
+// Green packings with a chosen initial coordination number (MODEL.md section 8, the paper's
+// three steps): random placement at half radii, growth with short-range repulsion, relaxation
+// with a long-range attraction stopped at the requested mean Z, removal of residual overlaps.
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "sinter/configuration.hpp"
+
+namespace sinter {
+
+enum class SizeDistribution { mono, lognormal };
+
+struct PackingParams {
+  long n_particles = 1000;
+  double density = 0.556;               // requested relative density; the box follows from it
+  double target_z = 5;                  // requested mean coordination Z0 (eta criterion below)
+  SizeDistribution distribution = SizeDistribution::mono;
+  double median_radius_m = 75e-9;       // mono: the radius; log-normal: exp(mean of ln r)
+  double sigma_ln = 0.30;               // SD of ln r (log-normal only)
+  double truncation_sigma = 3;          // ln r truncated at +- this many sigma
+  double contact_eta = 1.008;           // contact criterion r_ij < eta (r_i + r_j)
+  std::uint64_t seed = 1;
+  int threads = 1;
+  double density_tolerance = 0.002;     // acceptance: |achieved - requested|
+  double z_tolerance = 0.05;            // acceptance: |mean Z - target|
+  double max_overlap_fraction = 0.005;  // acceptance: largest overlap / smaller radius
+};
+
+struct PackingProgress {
+  int stage = 0;        // 1 placement, 2 growth, 3 attraction, 4 overlap removal
+  long iteration = 0;
+  double mean_z = 0;
+  double max_overlap_fraction = 0;
+};
+
+// Throws UnreachablePacking (an InputError) naming the closest Z reached when the target cannot
+// be met; never returns a packing outside the acceptance tolerances.
+struct UnreachablePacking : InputError {
+  double closest_z;
+  UnreachablePacking(const std::string& what, double z) : InputError(what), closest_z(z) {}
+};
+
+Configuration generate_packing(const PackingParams& params,
+                               const std::function<void(const PackingProgress&)>& progress = {});
+
+// Contact statistics with the eta criterion (brute force over the cell list; exact).
+struct CoordinationStats {
+  double mean_z = 0;
+  std::vector<long> histogram;  // histogram[k] = particles with Z = k
+  double max_overlap_fraction = 0;  // max over pairs of (r_i + r_j - r_ij) / min(r_i, r_j)
+};
+CoordinationStats coordination_stats(const Configuration& c, double contact_eta);
+
+}  // namespace sinter

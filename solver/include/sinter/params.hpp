@@ -1,0 +1,87 @@
+#pragma once
+// Plain parameter structs of one sintering run. Built by campaign/ from the resolved study JSON
+// (the one source of truth); defaults are MODEL.md section 2.
+#include <string>
+#include <vector>
+
+namespace sinter {
+
+struct Material {
+  double surface_energy_J_m2 = 1.1;       // gamma_s
+  double atomic_volume_m3 = 8.47e-30;     // Omega
+  double dDb0_m3_s = 1.3e-8;              // delta D_b prefactor
+  double Qb_J_mol = 475e3;                // activation energy of grain-boundary diffusion
+  double tangential_viscosity_mu = 0.027; // dimensionless mu
+  double solid_density_kg_m3 = 3980;      // only for the explicit scheme's mass scaling
+  double dihedral_psi_deg = 60;           // selects the equilibrium-surface table
+};
+
+enum class ContactZ { pair_mean, global_mean, fixed };
+enum class SizeMapping { overlap, paper_literal };
+enum class TangentialLaw { martin, scaled_normal };
+enum class ModelVariant { variable_z, constant_z8 };
+
+struct ModelOptions {
+  ModelVariant variant = ModelVariant::variable_z;
+  ContactZ contact_z = ContactZ::pair_mean;  // constant_z8 forces fixed with z_fixed = 8
+  double z_fixed = 8;
+  SizeMapping size_mapping = SizeMapping::overlap;
+  TangentialLaw tangential_law = TangentialLaw::martin;
+  double contact_eta = 1.008;                // contact when r_ij < eta (r_i + r_j)
+  std::string table_path;                    // empty: the shipped psi60 table
+};
+
+// One piece of a temperature program: a ramp at rate_K_s up to target_K, or a hold of
+// duration_s (infinite when <= 0 and last).
+struct TemperatureSegment {
+  enum Kind { ramp, hold } kind = hold;
+  double rate_K_s = 0;
+  double target_K = 0;
+  double duration_s = 0;
+};
+
+struct TemperatureProgramSpec {
+  double start_K = 1150 + 273.15;
+  std::vector<TemperatureSegment> segments{
+      {TemperatureSegment::ramp, 25.0 / 60.0, 1350 + 273.15, 0},
+      {TemperatureSegment::hold, 0, 0, 0}};
+};
+
+enum class Integrator { euler, heun };
+
+struct QuasiStaticOptions {
+  double max_step_strain = 1e-3;      // largest contact displacement per step / R*
+  double max_dT_per_step_K = 2.0;     // cap on the temperature change per step
+  double cg_tolerance = 1e-8;         // relative residual
+  int cg_max_iterations = 2000;
+  double background_drag = 1e-9;      // of the mean eta_n, on every degree of freedom
+  Integrator integrator = Integrator::euler;
+  double max_dt_s = 60.0;             // absolute cap (a packing with no contact has no rate)
+};
+
+struct StopCriteria {
+  double density = 0.90;              // stop when reached (<= 0: off)
+  double time_s = 0;                  // stop at this time (<= 0: off)
+  long steps = 0;                     // stop after this many steps (<= 0: off)
+};
+
+struct OutputOptions {
+  double every_density = 0.002;       // sample when density rose by this much
+  double every_time_s = 60;           // ... or this much time passed
+};
+
+struct SimulationParams {
+  Material material;
+  ModelOptions model;
+  TemperatureProgramSpec temperature;
+  std::string scheme = "quasi_static";
+  QuasiStaticOptions quasi_static;
+  double applied_pressure_Pa = 0;
+  StopCriteria stop;
+  OutputOptions output;
+  int threads = 1;
+  double neighbor_skin_fraction = 0.05;  // Verlet skin, in units of the largest radius
+  int sort_every_rebuilds = 20;          // spatial (cell-order) sort of particles
+};
+
+}  // namespace sinter
