@@ -1,0 +1,5 @@
+// Placeholder so the executable links while this subcommand group is being written.
+#include "commands.hpp"
+namespace sinter::app {
+void register_pack(CLI::App&) {}
+}  // namespace sinter::app
