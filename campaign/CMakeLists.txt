@@ -3,6 +3,6 @@ file(GLOB CAMPAIGN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.c
 add_library(sinter_campaign STATIC ${CAMPAIGN_SOURCES})
 target_include_directories(sinter_campaign PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(sinter_campaign PUBLIC sinter_solver nlohmann_json::nlohmann_json
-  SQLite::SQLite3 fmt::fmt OpenSSL::Crypto ValiJSON::valijson)
+  SQLite::SQLite3 fmt::fmt OpenSSL::Crypto valijson)
 target_compile_definitions(sinter_campaign PUBLIC
   SINTER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SINTER_VERSION="${PROJECT_VERSION}")

@@ -9,6 +9,7 @@
 
 #include "sinter/configuration.hpp"
 #include "sinter/params.hpp"
+#include "sinter/quasi_static.hpp"
 
 namespace sinter {
 
@@ -73,10 +74,12 @@ class Simulation {
   Configuration configuration() const;  // current positions (original particle order), box
   const SimulationParams& params() const;
 
-  // For tests and benchmarks.
+  // The system and solution of the last evaluation (for tests and diagnostics).
+  const QuasiStaticSystem& last_system() const;
+  const Eigen::VectorXd& last_solution() const;
+  long neighbor_rebuilds() const;
+
   struct Impl;
-  Impl& impl();
-  const Impl& impl() const;
 
  private:
   explicit Simulation(std::unique_ptr<Impl> impl);

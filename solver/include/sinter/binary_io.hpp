@@ -1,0 +1,79 @@
+#pragma once
+// Little helpers for the project's binary files (checkpoints, packings): append/read trivially
+// copyable values with bounds checks, and a SHA-256 trailer (OpenSSL) over the payload.
+#include <cstring>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "sinter/types.hpp"
+
+namespace sinter {
+
+std::string sha256_bytes(const std::string& data);  // 32 raw bytes
+
+class ByteWriter {
+ public:
+  template <class T> void put(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    buf_.append(reinterpret_cast<const char*>(&v), sizeof(T));
+  }
+  template <class T> void put_vector(const std::vector<T>& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    put<std::uint64_t>(v.size());
+    if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), sizeof(T) * v.size());
+  }
+  void put_string(const std::string& s) {
+    put<std::uint64_t>(s.size());
+    buf_ += s;
+  }
+  // Appends SHA-256 of everything written so far and returns the bytes.
+  std::string finish_with_checksum() { return buf_ + sha256_bytes(buf_); }
+  const std::string& bytes() const { return buf_; }
+
+ private:
+  std::string buf_;
+};
+
+class ByteReader {
+ public:
+  // Verifies and strips the SHA-256 trailer; throws InputError naming `what` on mismatch.
+  ByteReader(std::string data, std::string what, bool has_checksum = true);
+  template <class T> T get() {
+    static_assert(std::is_trivially_copyable_v<T>);
+    need(sizeof(T));
+    T v;
+    std::memcpy(&v, data_.data() + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return v;
+  }
+  template <class T> std::vector<T> get_vector(std::uint64_t max_count = 1ull << 34) {
+    const auto n = get<std::uint64_t>();
+    if (n > max_count || n > (data_.size() - pos_) / std::max<std::size_t>(1, sizeof(T)))
+      throw InputError(what_ + ": truncated or corrupt (vector length " + std::to_string(n) + ")");
+    std::vector<T> v(n);
+    if (n) std::memcpy(v.data(), data_.data() + pos_, sizeof(T) * n);
+    pos_ += sizeof(T) * n;
+    return v;
+  }
+  std::string get_string() {
+    const auto n = get<std::uint64_t>();
+    need(n);
+    std::string s = data_.substr(pos_, n);
+    pos_ += n;
+    return s;
+  }
+  bool at_end() const { return pos_ == data_.size(); }
+  const std::string& what() const { return what_; }
+
+ private:
+  void need(std::size_t n) const {
+    if (n > data_.size() - pos_) throw InputError(what_ + ": truncated (unexpected end of data)");
+  }
+  std::string data_, what_;
+  std::size_t pos_ = 0;
+};
+
+std::string read_file_bytes(const std::string& path);  // throws InputError naming the file
+
+}  // namespace sinter

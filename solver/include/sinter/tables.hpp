@@ -1,0 +1,84 @@
+#pragma once
+// Equilibrium-surface tables: neck radius X = c/R and sintering force Fhat = F_a/(gamma_s R) as
+// functions of s = d/R for the sc (Z = 6) and bcc (Z = 8) unit cells (MODEL.md section 4).
+//
+// Treatment (documented in docs/model-choices.md):
+//  - only rows with trusted = 1 are used; each branch gets a natural cubic spline through them,
+//    tabulated with its slope on a uniform grid and read back by cubic Hermite interpolation;
+//  - sc has two branches (closed pores s <= 1.71, open pores s >= 1.74) with a physical jump of
+//    the force; the jump is kept, placed at s_jump = 1.715 (the midpoint of the untrusted gap);
+//  - beyond a branch's trusted range the value is extrapolated linearly with the end slope and
+//    the evaluation is flagged out of range (counted by the caller).
+#include <string>
+#include <vector>
+
+namespace sinter {
+
+struct SurfacePoint {
+  double X = 0, Fhat = 0;
+  bool out_of_range = false;
+};
+
+class SurfaceBranch {
+ public:
+  // Knots s (ascending), values X and Fhat at the knots.
+  SurfaceBranch(const std::vector<double>& s, const std::vector<double>& X,
+                const std::vector<double>& F, double grid_step = 2.5e-4);
+  SurfacePoint operator()(double s) const {
+    if (s < lo_ || s > hi_) return extrapolate(s);
+    const double u = (s - lo_) * inv_h_;
+    int k = static_cast<int>(u);
+    if (k >= n_ - 1) k = n_ - 2;
+    const double t = u - k;
+    const Node& a = node_[k];
+    const Node& b = node_[k + 1];
+    // Cubic Hermite basis on [0, 1]; slopes are per unit s, so scale by h.
+    const double t2 = t * t, t3 = t2 * t;
+    const double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2,
+                 h11 = t3 - t2;
+    return {h00 * a.X + h10 * h_ * a.dX + h01 * b.X + h11 * h_ * b.dX,
+            h00 * a.F + h10 * h_ * a.dF + h01 * b.F + h11 * h_ * b.dF, false};
+  }
+  double lo() const { return lo_; }
+  double hi() const { return hi_; }
+
+ private:
+  struct Node {
+    double X, dX, F, dF;
+  };
+  SurfacePoint extrapolate(double s) const;
+  double lo_ = 0, hi_ = 0, h_ = 0, inv_h_ = 0;
+  int n_ = 0;
+  std::vector<Node> node_;
+};
+
+// One lattice: one or two branches split at s_jump (branch 0 below, branch 1 at and above).
+struct SurfaceTable {
+  int z = 0;
+  std::vector<SurfaceBranch> branches;
+  double s_jump = 0;  // used when there are two branches
+  SurfacePoint operator()(double s) const {
+    return (branches.size() > 1 && s >= s_jump) ? branches[1](s) : branches[0](s);
+  }
+};
+
+struct EquilibriumSurfaces {
+  SurfaceTable sc, bcc;  // Z = 6 and Z = 8
+  double psi_deg = 60;
+  std::string source;    // file it was read from
+};
+
+// Loads psi60.csv-format data (header names columns; see solver/data/psi60-README.md).
+// Throws InputError naming the file and line on malformed data.
+EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path);
+// The shipped table for the dihedral angle (only 60 degrees ships); cached per process.
+const EquilibriumSurfaces& shipped_equilibrium_surfaces(double psi_deg = 60);
+
+// MODEL.md section 4: weight w(Z) with p(Z) = p6 + (p8 - p6) w(Z).
+inline double z_blend_weight(double z) {
+  if (z > 6) return (z - 6) / 2;
+  const double z2 = z * z;
+  return (z2 * z2 - 22 * z2 - 504) / 1200;
+}
+
+}  // namespace sinter

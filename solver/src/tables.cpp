@@ -1,0 +1,160 @@
+#include "sinter/tables.hpp"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <sstream>
+
+#include "sinter/types.hpp"
+
+namespace sinter {
+namespace {
+
+// Natural cubic spline slopes at the knots (tridiagonal system, solved densely: few knots).
+std::vector<double> spline_slopes(const std::vector<double>& x, const std::vector<double>& y) {
+  const int n = static_cast<int>(x.size());
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
+  // Unknowns: slopes m_k. Continuity of the second derivative at interior knots; natural ends.
+  for (int k = 0; k < n; ++k) {
+    if (k == 0) {
+      const double h = x[1] - x[0];
+      A(0, 0) = 2 / h; A(0, 1) = 1 / h; b(0) = 3 * (y[1] - y[0]) / (h * h);
+    } else if (k == n - 1) {
+      const double h = x[k] - x[k - 1];
+      A(k, k - 1) = 1 / h; A(k, k) = 2 / h; b(k) = 3 * (y[k] - y[k - 1]) / (h * h);
+    } else {
+      const double hl = x[k] - x[k - 1], hr = x[k + 1] - x[k];
+      A(k, k - 1) = 1 / hl; A(k, k) = 2 / hl + 2 / hr; A(k, k + 1) = 1 / hr;
+      b(k) = 3 * (y[k] - y[k - 1]) / (hl * hl) + 3 * (y[k + 1] - y[k]) / (hr * hr);
+    }
+  }
+  Eigen::VectorXd m = A.partialPivLu().solve(b);
+  return {m.data(), m.data() + n};
+}
+
+// Value and slope of the cubic Hermite spline with knot slopes m at s.
+std::pair<double, double> hermite_at(const std::vector<double>& x, const std::vector<double>& y,
+                                     const std::vector<double>& m, double s) {
+  std::size_t k = 0;
+  while (k + 2 < x.size() && s > x[k + 1]) ++k;
+  const double h = x[k + 1] - x[k], t = (s - x[k]) / h;
+  const double t2 = t * t, t3 = t2 * t;
+  const double v = (2 * t3 - 3 * t2 + 1) * y[k] + (t3 - 2 * t2 + t) * h * m[k] +
+                   (-2 * t3 + 3 * t2) * y[k + 1] + (t3 - t2) * h * m[k + 1];
+  const double d = ((6 * t2 - 6 * t) * y[k] + (3 * t2 - 4 * t + 1) * h * m[k] +
+                    (-6 * t2 + 6 * t) * y[k + 1] + (3 * t2 - 2 * t) * h * m[k + 1]) / h;
+  return {v, d};
+}
+
+}  // namespace
+
+SurfaceBranch::SurfaceBranch(const std::vector<double>& s, const std::vector<double>& X,
+                             const std::vector<double>& F, double grid_step) {
+  if (s.size() < 3) throw InputError("equilibrium table: a branch needs at least 3 trusted rows");
+  for (std::size_t k = 1; k < s.size(); ++k)
+    if (!(s[k] > s[k - 1])) throw InputError("equilibrium table: s must increase within a branch");
+  const auto mX = spline_slopes(s, X), mF = spline_slopes(s, F);
+  lo_ = s.front();
+  hi_ = s.back();
+  n_ = std::max(2, static_cast<int>(std::ceil((hi_ - lo_) / grid_step)) + 1);
+  h_ = (hi_ - lo_) / (n_ - 1);
+  inv_h_ = 1 / h_;
+  node_.resize(n_);
+  for (int k = 0; k < n_; ++k) {
+    const double sk = (k == n_ - 1) ? hi_ : lo_ + k * h_;
+    const auto [x, dx] = hermite_at(s, X, mX, sk);
+    const auto [f, df] = hermite_at(s, F, mF, sk);
+    node_[k] = {x, dx, f, df};
+  }
+}
+
+SurfacePoint SurfaceBranch::extrapolate(double s) const {
+  const Node& e = (s < lo_) ? node_.front() : node_.back();
+  const double ds = s - ((s < lo_) ? lo_ : hi_);
+  return {e.X + e.dX * ds, e.F + e.dF * ds, true};
+}
+
+EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open equilibrium-surface table");
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(path + ": empty file");
+  std::map<std::string, int> col;
+  {
+    std::stringstream ss(line);
+    std::string name;
+    for (int k = 0; std::getline(ss, name, ','); ++k) col[name] = k;
+  }
+  for (const char* need : {"lattice", "Z", "psi_deg", "s", "branch", "X", "Fhat", "trusted"})
+    if (!col.count(need)) throw InputError(path + ": header lacks column '" + need + "'");
+  struct Rows {
+    std::vector<double> s, X, F;
+  };
+  std::map<std::string, Rows> rows;  // key: lattice/branch
+  double psi = -1;
+  for (int lineno = 2; std::getline(in, line); ++lineno) {
+    if (line.empty()) continue;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) f.push_back(cell);
+    if (line.back() == ',') f.push_back("");
+    auto get = [&](const char* name) -> const std::string& {
+      const int k = col[name];
+      if (k >= static_cast<int>(f.size()))
+        throw InputError(path + ":" + std::to_string(lineno) + ": missing column " + name);
+      return f[k];
+    };
+    auto num = [&](const char* name) {
+      try {
+        std::size_t used = 0;
+        const double v = std::stod(get(name), &used);
+        if (used != get(name).size() || !std::isfinite(v)) throw std::invalid_argument(name);
+        return v;
+      } catch (const std::logic_error&) {
+        throw InputError(path + ":" + std::to_string(lineno) + ": column " + name +
+                         " is not a number: '" + get(name) + "'");
+      }
+    };
+    if (num("trusted") != 1) continue;
+    psi = num("psi_deg");
+    Rows& r = rows[get("lattice") + "/" + get("branch")];
+    r.s.push_back(num("s"));
+    r.X.push_back(num("X"));
+    r.F.push_back(num("Fhat"));
+  }
+  auto branch = [&](const std::string& key) {
+    auto it = rows.find(key);
+    if (it == rows.end()) throw InputError(path + ": no trusted rows for " + key);
+    return SurfaceBranch(it->second.s, it->second.X, it->second.F);
+  };
+  EquilibriumSurfaces out;
+  out.source = path;
+  out.psi_deg = psi;
+  out.sc.z = 6;
+  out.sc.branches.push_back(branch("sc/closed_pores"));
+  out.sc.branches.push_back(branch("sc/open_pores"));
+  out.sc.s_jump = 0.5 * (out.sc.branches[0].hi() + out.sc.branches[1].lo());
+  out.bcc.z = 8;
+  out.bcc.branches.push_back(branch("bcc/open_pores"));
+  return out;
+}
+
+const EquilibriumSurfaces& shipped_equilibrium_surfaces(double psi_deg) {
+  static std::mutex m;
+  static std::unique_ptr<EquilibriumSurfaces> cached;
+  std::lock_guard<std::mutex> lock(m);
+  if (psi_deg != 60) throw InputError("only the psi = 60 degree equilibrium table ships");
+  if (!cached) {
+    const char* env = std::getenv("SINTER_DATA_DIR");
+    const std::string dir = env ? env : SINTER_DATA_DIR;
+    cached = std::make_unique<EquilibriumSurfaces>(load_equilibrium_surfaces(dir + "/psi60.csv"));
+  }
+  return *cached;
+}
+
+}  // namespace sinter
