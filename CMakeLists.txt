@@ -21,7 +21,8 @@ find_package(fmt REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(valijson REQUIRED)
 
-add_compile_options(-Wall -Wextra -Wpedantic -Wno-unused-parameter)
+# -Wno-restrict: GCC 12 false positive on std::string concatenation (GCC PR 105329).
+add_compile_options(-Wall -Wextra -Wpedantic -Wno-unused-parameter -Wno-restrict)
 if(SINTER_NATIVE)
   add_compile_options(-march=native)
 endif()

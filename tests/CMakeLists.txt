@@ -1,12 +1,22 @@
-# One test executable per file; CTest discovers each GoogleTest case.
+# One test executable per file; CTest discovers each GoogleTest case. A test that includes a
+# campaign header or runs the `sinter` binary links the campaign library and waits for the
+# binary; the others link only the solver (so physics tests build without the campaign code).
 include(GoogleTest)
 file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
+  file(READ ${src} text)
+  string(FIND "${text}" "sinter/campaign" uses_campaign)
+  string(FIND "${text}" "SINTER_BINARY" uses_binary)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE sinter_campaign GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE SINTER_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
-    SINTER_BINARY="$<TARGET_FILE:sinter>")
-  add_dependencies(${name} sinter)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE SINTER_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  if(uses_campaign GREATER -1 OR uses_binary GREATER -1)
+    target_link_libraries(${name} PRIVATE sinter_campaign GTest::gtest_main)
+    target_compile_definitions(${name} PRIVATE SINTER_BINARY="$<TARGET_FILE:sinter>")
+    add_dependencies(${name} sinter)
+  else()
+    target_link_libraries(${name} PRIVATE sinter_solver GTest::gtest_main)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endforeach()

@@ -114,14 +114,22 @@ void QuasiStaticSystem::assemble(const std::vector<ContactGeometry>& contacts,
       }
       B.block<3, 3>(3, 0) = B.block<3, 3>(0, 3).transpose();
       for (int d = 0; d < 3; ++d) B(d, d) += drag, B(d + 3, d + 3) += drag * r2_[i];
-      Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(B);
-      const auto dvec = ldlt.vectorD();
-      const double dmax = dvec.cwiseAbs().maxCoeff();
-      if (ldlt.info() != Eigen::Success || !(dvec.minCoeff() > 1e-14 * dmax) || !(dmax > 0)) {
+      // Rotational and translational entries differ by ~R^2 in scale: test definiteness on the
+      // unit-diagonal scaling S B S.
+      const Eigen::Matrix<double, 6, 1> dg = B.diagonal();
+      if (!(dg.minCoeff() > 0)) {
+        if (sing[tid] < 0) sing[tid] = static_cast<int>(i);
+        pinv_[i].setZero();
+        continue;
+      }
+      const Eigen::Matrix<double, 6, 1> sc = dg.cwiseSqrt().cwiseInverse();
+      const Eigen::Matrix<double, 6, 6> Bs = sc.asDiagonal() * B * sc.asDiagonal();
+      Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(Bs);
+      if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12)) {
         if (sing[tid] < 0) sing[tid] = static_cast<int>(i);
         pinv_[i].setZero();
       } else {
-        pinv_[i] = ldlt.solve(Eigen::Matrix<double, 6, 6>::Identity());
+        pinv_[i] = sc.asDiagonal() * ldlt.solve(Eigen::Matrix<double, 6, 6>::Identity()) * sc.asDiagonal();
       }
     }
     // Box row: sum_c len (eta_n len) and the rhs -(sum_c F_a len + 3 V p).

@@ -10,16 +10,21 @@
 
 namespace sinter {
 
+// Plain data: copied as bytes (Eigen fixed vectors and pairs of ints qualify, though not
+// "trivially copyable" by the letter of the standard).
+template <class T>
+inline constexpr bool kBytewise = std::is_standard_layout_v<T> && std::is_trivially_destructible_v<T>;
+
 std::string sha256_bytes(const std::string& data);  // 32 raw bytes
 
 class ByteWriter {
  public:
   template <class T> void put(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
+    static_assert(kBytewise<T>);
     buf_.append(reinterpret_cast<const char*>(&v), sizeof(T));
   }
   template <class T> void put_vector(const std::vector<T>& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
+    static_assert(kBytewise<T>);
     put<std::uint64_t>(v.size());
     if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), sizeof(T) * v.size());
   }
@@ -40,10 +45,10 @@ class ByteReader {
   // Verifies and strips the SHA-256 trailer; throws InputError naming `what` on mismatch.
   ByteReader(std::string data, std::string what, bool has_checksum = true);
   template <class T> T get() {
-    static_assert(std::is_trivially_copyable_v<T>);
+    static_assert(kBytewise<T>);
     need(sizeof(T));
-    T v;
-    std::memcpy(&v, data_.data() + pos_, sizeof(T));
+    T v{};
+    std::memcpy(static_cast<void*>(&v), data_.data() + pos_, sizeof(T));
     pos_ += sizeof(T);
     return v;
   }
@@ -52,7 +57,7 @@ class ByteReader {
     if (n > max_count || n > (data_.size() - pos_) / std::max<std::size_t>(1, sizeof(T)))
       throw InputError(what_ + ": truncated or corrupt (vector length " + std::to_string(n) + ")");
     std::vector<T> v(n);
-    if (n) std::memcpy(v.data(), data_.data() + pos_, sizeof(T) * n);
+    if (n) std::memcpy(static_cast<void*>(v.data()), data_.data() + pos_, sizeof(T) * n);
     pos_ += sizeof(T) * n;
     return v;
   }

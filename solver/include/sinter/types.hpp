@@ -1,6 +1,7 @@
 #pragma once
 // Basic vocabulary of the solver: SI units throughout (metres, seconds, kelvin, newtons).
 #include <Eigen/Core>
+#include <Eigen/Geometry>  // cross products
 #include <cstdint>
 #include <stdexcept>
 #include <string>

@@ -1,0 +1,549 @@
+#include "sinter/simulation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
+
+#include "sinter/binary_io.hpp"
+#include "sinter/contact_law.hpp"
+#include "sinter/neighbor_list.hpp"
+#include "sinter/quasi_static.hpp"
+#include "sinter/tables.hpp"
+#include "sinter/temperature.hpp"
+
+namespace sinter {
+
+std::string to_string(Failure f) {
+  switch (f) {
+    case Failure::none: return "none";
+    case Failure::diverged: return "diverged";
+    case Failure::singular: return "singular";
+    case Failure::non_finite: return "non_finite";
+    case Failure::step_underflow: return "step_underflow";
+    case Failure::solver_stalled: return "solver_stalled";
+  }
+  return "unknown";
+}
+
+namespace {
+
+constexpr std::uint64_t kCheckpointMagic = 0x54504b4352544e53ull;  // "SNTRCKPT"
+constexpr std::uint32_t kCheckpointVersion = 1;
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Fingerprint of the parameters a checkpoint must be continued with. Thread count, stop criteria
+// and output cadence may change between the interrupted and the continued run.
+std::string params_fingerprint(const SimulationParams& p) {
+  ByteWriter w;
+  const Material& m = p.material;
+  for (double v : {m.surface_energy_J_m2, m.atomic_volume_m3, m.dDb0_m3_s, m.Qb_J_mol,
+                   m.tangential_viscosity_mu, m.solid_density_kg_m3, m.dihedral_psi_deg})
+    w.put(v);
+  const ModelOptions& o = p.model;
+  w.put(static_cast<int>(o.variant));
+  w.put(static_cast<int>(o.contact_z));
+  w.put(o.z_fixed);
+  w.put(static_cast<int>(o.size_mapping));
+  w.put(static_cast<int>(o.tangential_law));
+  w.put(o.contact_eta);
+  w.put_string(o.table_path);
+  w.put(p.temperature.start_K);
+  for (const auto& s : p.temperature.segments) {
+    w.put(static_cast<int>(s.kind));
+    w.put(s.rate_K_s);
+    w.put(s.target_K);
+    w.put(s.duration_s);
+  }
+  w.put_string(p.scheme);
+  const QuasiStaticOptions& q = p.quasi_static;
+  for (double v : {q.max_step_strain, q.max_dT_per_step_K, q.cg_tolerance, q.background_drag, q.max_dt_s})
+    w.put(v);
+  w.put(q.cg_max_iterations);
+  w.put(static_cast<int>(q.integrator));
+  w.put(p.applied_pressure_Pa);
+  w.put(p.neighbor_skin_fraction);
+  w.put(p.sort_every_rebuilds);
+  return sha256_bytes(w.bytes());
+}
+
+const EquilibriumSurfaces& tables_for(const SimulationParams& p) {
+  if (p.model.table_path.empty()) return shipped_equilibrium_surfaces(p.material.dihedral_psi_deg);
+  static std::map<std::string, std::unique_ptr<EquilibriumSurfaces>> cache;
+  static std::mutex m;
+  std::lock_guard<std::mutex> lock(m);
+  auto& slot = cache[p.model.table_path];
+  if (!slot) slot = std::make_unique<EquilibriumSurfaces>(load_equilibrium_surfaces(p.model.table_path));
+  return *slot;
+}
+
+void validate_params(const SimulationParams& p) {
+  auto positive = [](double v, const char* what) {
+    if (!(v > 0) || !std::isfinite(v)) throw InputError(std::string("parameters: ") + what + " must be positive and finite");
+  };
+  positive(p.material.surface_energy_J_m2, "material.surface_energy_J_m2");
+  positive(p.material.atomic_volume_m3, "material.atomic_volume_m3");
+  positive(p.material.dDb0_m3_s, "material.dDb0_m3_s");
+  positive(p.quasi_static.max_step_strain, "quasi_static.max_step_strain");
+  positive(p.quasi_static.cg_tolerance, "quasi_static.cg_tolerance");
+  positive(p.quasi_static.max_dT_per_step_K, "quasi_static.max_dT_per_step_K");
+  positive(p.quasi_static.max_dt_s, "quasi_static.max_dt_s");
+  positive(p.model.contact_eta, "model.contact_eta");
+  positive(p.neighbor_skin_fraction, "neighbor_skin_fraction");
+  if (p.material.Qb_J_mol < 0) throw InputError("parameters: material.Qb_J_mol must be >= 0");
+  if (p.material.tangential_viscosity_mu < 0) throw InputError("parameters: material.tangential_viscosity_mu must be >= 0");
+  if (p.quasi_static.background_drag < 0) throw InputError("parameters: quasi_static.background_drag must be >= 0");
+  if (p.quasi_static.cg_max_iterations < 1) throw InputError("parameters: quasi_static.cg_max_iterations must be >= 1");
+  if (p.threads < 1) throw InputError("parameters: threads must be >= 1");
+  if (p.scheme != "quasi_static") throw InputError("parameters: scheme '" + p.scheme + "' is not available (only quasi_static)");
+  if (p.stop.density <= 0 && p.stop.time_s <= 0 && p.stop.steps <= 0)
+    throw InputError("parameters: no stop criterion (stop.density, stop.time_s or stop.steps)");
+}
+
+}  // namespace
+
+struct Simulation::Impl {
+  SimulationParams params;
+  const EquilibriumSurfaces* tables = nullptr;
+  TemperatureProgram program{TemperatureProgramSpec{}};
+  int n = 0;
+  int threads = 1;
+
+  // State (particles in spatially sorted order; id maps to the input order).
+  std::vector<Vec3> x;
+  std::vector<double> r;
+  std::vector<int> id;
+  double box = 0, t = 0;
+  long step_count = 0;
+  Eigen::VectorXd q;  // last solution, warm start
+  NeighborList list;
+  long rebuilds_since_sort = 0;
+  std::vector<std::uint64_t> prev_contact_keys;  // sorted (i * n + j) of the previous evaluation
+  bool have_prev_contacts = false;
+
+  // Counters and outputs.
+  long formed_since_sample = 0, lost_since_sample = 0;
+  long law_evaluations = 0, out_of_range_evaluations = 0, cg_iterations_total = 0;
+  std::vector<Sample> samples;
+  std::array<double, 4> t_cross{kNaN, kNaN, kNaN, kNaN};
+  double wall_before = 0;  // wall time of earlier (restored) segments
+  bool stopped = false;
+  Failure failure = Failure::none;
+  std::string failure_message, stop_reason;
+  double volume_solid = 0;
+
+  // Scratch of the current evaluation.
+  std::vector<ContactGeometry> contacts;
+  std::vector<int> z;
+  QuasiStaticSystem sys;
+  SolveReport last_solve;
+  std::chrono::steady_clock::time_point wall_start = std::chrono::steady_clock::now();
+
+  double density() const { return volume_solid / (box * box * box); }
+  double wall_now() const {
+    return wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  }
+
+  void init(const Configuration& c, const SimulationParams& p) {
+    c.validate("packing");
+    validate_params(p);
+    params = p;
+    threads = p.threads;
+    tables = &tables_for(p);
+    program = TemperatureProgram(p.temperature);
+    n = static_cast<int>(c.size());
+    box = c.box_m;
+    x = c.position_m;
+    r = c.radius_m;
+    id.resize(n);
+    for (int i = 0; i < n; ++i) {
+      id[i] = i;
+      for (int k = 0; k < 3; ++k) x[i][k] -= box * std::floor(x[i][k] / box);
+    }
+    for (double ri : r) volume_solid += 4.0 / 3.0 * kPi * ri * ri * ri;
+    q.setZero(6 * static_cast<Eigen::Index>(n) + 1);
+  }
+
+  double skin() const { return params.neighbor_skin_fraction * *std::max_element(r.begin(), r.end()); }
+
+  // Reorders particles by cell (spatial locality for the contact and gather loops).
+  void spatial_sort() {
+    CellList cl;
+    const double rmax = *std::max_element(r.begin(), r.end());
+    cl.build(x, box, std::min(0.5 * box, params.model.contact_eta * 2 * rmax + skin()));
+    const std::vector<int>& order = cl.cell_particles();
+    std::vector<int> new_index(n);
+    for (int k = 0; k < n; ++k) new_index[order[k]] = k;
+    auto permute = [&](auto& v) {
+      auto old = v;
+      for (int k = 0; k < n; ++k) v[k] = old[order[k]];
+    };
+    permute(x);
+    permute(r);
+    permute(id);
+    Eigen::VectorXd q_old = q;
+    for (int k = 0; k < n; ++k) q.segment<6>(6 * k) = q_old.segment<6>(6 * order[k]);
+    for (auto& key : prev_contact_keys) {
+      const int i = new_index[key / n], j = new_index[key % n];
+      key = static_cast<std::uint64_t>(std::min(i, j)) * n + std::max(i, j);
+    }
+    std::sort(prev_contact_keys.begin(), prev_contact_keys.end());
+  }
+
+  void ensure_list() {
+    if (!list.needs_rebuild(x, box)) return;
+    if (list.builds() == 0 || ++rebuilds_since_sort >= params.sort_every_rebuilds) {
+      spatial_sort();
+      rebuilds_since_sort = 0;
+    }
+    list.build(x, r, box, params.model.contact_eta, skin(), threads);
+  }
+
+  // Contacts, coordination, law and solve at positions xs, box L, time ts. Returns false on failure.
+  bool evaluate(const std::vector<Vec3>& xs, double L, double ts, Eigen::VectorXd& qs) {
+    list.find_contacts(xs, r, L, contacts, threads);
+    z.assign(n, 0);
+    for (const auto& c : contacts) ++z[c.i], ++z[c.j];
+    const double mean_z = n ? 2.0 * contacts.size() / n : 0;
+    const ContactLaw law = ContactLaw::at(params.material, params.model, *tables, program.at(ts), mean_z);
+    sys.assemble(contacts, r, z, law, L * L * L, params.applied_pressure_Pa,
+                 params.quasi_static.background_drag, Preconditioner::block_jacobi, threads);
+    law_evaluations += static_cast<long>(contacts.size());
+    out_of_range_evaluations += sys.out_of_range;
+    if (contacts.empty()) return fail(Failure::singular, "no contacts in the packing: nothing can sinter");
+    if (sys.singular_particle >= 0)
+      return fail(Failure::singular, "particle " + std::to_string(id[sys.singular_particle]) +
+                                         " has no resistance (no contacts and background_drag = 0)");
+    last_solve = solve(sys, qs, params.quasi_static.cg_tolerance, params.quasi_static.cg_max_iterations);
+    cg_iterations_total += last_solve.iterations;
+    if (!last_solve.finite) return fail(Failure::non_finite, "the velocity solve produced non-finite values");
+    if (!last_solve.converged && last_solve.residual > 100 * params.quasi_static.cg_tolerance)
+      return fail(Failure::solver_stalled, "CG did not converge: relative residual " +
+                                               std::to_string(last_solve.residual) + " after " +
+                                               std::to_string(last_solve.iterations) + " iterations");
+    return true;
+  }
+
+  bool fail(Failure f, std::string msg) {
+    failure = f;
+    failure_message = std::move(msg);
+    stop_reason = "failure";
+    stopped = true;
+    return false;
+  }
+
+  void count_contact_changes() {
+    std::vector<std::uint64_t> keys(contacts.size());
+    for (std::size_t c = 0; c < contacts.size(); ++c)
+      keys[c] = static_cast<std::uint64_t>(contacts[c].i) * n + contacts[c].j;
+    std::sort(keys.begin(), keys.end());  // already sorted by list order; cheap check
+    if (have_prev_contacts) {
+      std::size_t a = 0, b = 0;
+      long common = 0;
+      while (a < prev_contact_keys.size() && b < keys.size()) {
+        if (prev_contact_keys[a] == keys[b]) ++common, ++a, ++b;
+        else if (prev_contact_keys[a] < keys[b]) ++a;
+        else ++b;
+      }
+      lost_since_sample += static_cast<long>(prev_contact_keys.size()) - common;
+      formed_since_sample += static_cast<long>(keys.size()) - common;
+    }
+    prev_contact_keys = std::move(keys);
+    have_prev_contacts = true;
+  }
+
+  Sample make_sample() const {
+    Sample s;
+    s.step = step_count;
+    s.t_s = t;
+    s.temperature_K = program.at(t);
+    s.density = density();
+    s.mean_z = n ? 2.0 * contacts.size() / n : 0;
+    s.box_m = box;
+    s.strain_rate_1_s = q.size() ? q[q.size() - 1] : 0;
+    double sum = 0, sq = 0;
+    for (double v : sys.neck_ratio()) sum += v, sq += v * v;
+    const double nc = static_cast<double>(sys.neck_ratio().size());
+    if (nc > 0) {
+      s.neck_ratio_mean = sum / nc;
+      s.neck_ratio_sd = std::sqrt(std::max(0.0, sq / nc - s.neck_ratio_mean * s.neck_ratio_mean));
+    }
+    s.contacts = static_cast<long>(contacts.size());
+    s.contacts_formed = formed_since_sample;
+    s.contacts_lost = lost_since_sample;
+    s.solver_iterations = last_solve.iterations;
+    s.solver_residual = last_solve.residual;
+    s.out_of_range_fraction = law_evaluations ? double(out_of_range_evaluations) / law_evaluations : 0;
+    s.wall_s = wall_now();
+    for (int zi : z) ++s.z_histogram[std::min(zi, kZHistogramBins - 1)];
+    return s;
+  }
+
+  bool stop_criterion_met() {
+    const StopCriteria& sc = params.stop;
+    if (sc.density > 0 && density() >= sc.density) return stop_reason = "density", true;
+    if (sc.time_s > 0 && t >= sc.time_s * (1 - 1e-12)) return stop_reason = "time", true;
+    if (sc.steps > 0 && step_count >= sc.steps) return stop_reason = "steps", true;
+    return false;
+  }
+
+  bool sample_due() const {
+    if (samples.empty()) return true;
+    const Sample& last = samples.back();
+    return density() - last.density >= params.output.every_density ||
+           t - last.t_s >= params.output.every_time_s;
+  }
+
+  // Time step from the solution: the largest contact displacement <= max_step_strain R*, the
+  // temperature change <= max_dT, and no step across a temperature breakpoint or the stop time.
+  double choose_dt(const Eigen::VectorXd& qs) const {
+    double vmax_over_r = 0;
+    for (std::size_t c = 0; c < sys.rows().size(); ++c) {
+      const ContactRow& row = sys.rows()[c];
+      const double rs = ContactLaw::effective_radius(r[row.i], r[row.j]);
+      vmax_over_r = std::max(vmax_over_r, sys.relative_velocity(c, qs.data()).norm() / rs);
+    }
+    const QuasiStaticOptions& o = params.quasi_static;
+    double dt = o.max_dt_s;
+    if (vmax_over_r > 0) dt = std::min(dt, o.max_step_strain / vmax_over_r);
+    const double rate = std::abs(program.rate_at(t));
+    if (rate > 0) dt = std::min(dt, o.max_dT_per_step_K / rate);
+    const double tb = program.next_breakpoint(t);
+    if (tb - t > 0 && tb - t < dt) dt = tb - t;
+    if (params.stop.time_s > 0 && params.stop.time_s - t > 0) dt = std::min(dt, params.stop.time_s - t);
+    return dt;
+  }
+
+  // Positions after moving with solution qs for dt (affine part as an exact box scaling).
+  void advance(const std::vector<Vec3>& x0, double L0, const Eigen::VectorXd& qs, double dt,
+               std::vector<Vec3>& x1, double& L1) const {
+    const double scale = std::exp(qs[qs.size() - 1] * dt);
+    L1 = L0 * scale;
+    x1.resize(n);
+    for (int i = 0; i < n; ++i) {
+      Vec3 p = x0[i] * scale + qs.segment<3>(6 * i) * dt;
+      for (int k = 0; k < 3; ++k) p[k] -= L1 * std::floor(p[k] / L1);
+      x1[i] = p;
+    }
+  }
+
+  void record_crossings(double t0, double rho0, double t1, double rho1) {
+    for (int k = 0; k < 4; ++k) {
+      const double level = kSummaryDensities[k];
+      if (std::isnan(t_cross[k]) && rho0 < level && rho1 >= level)
+        t_cross[k] = t0 + (t1 - t0) * (level - rho0) / (rho1 - rho0);
+    }
+  }
+
+  bool step() {
+    if (stopped) return false;
+    ensure_list();
+    if (!evaluate(x, box, t, q)) return false;
+    count_contact_changes();
+    const bool done = stop_criterion_met();
+    if (sample_due() || done) {
+      samples.push_back(make_sample());
+      formed_since_sample = lost_since_sample = 0;
+    }
+    if (done) {
+      stopped = true;
+      return false;
+    }
+    const double dt = choose_dt(q);
+    if (!(dt > 1e-30 * std::max(1.0, t)) || !std::isfinite(dt))
+      return fail(Failure::step_underflow, "time step underflow (dt = " + std::to_string(dt) + " s)");
+    std::vector<Vec3> x1;
+    double L1 = 0;
+    advance(x, box, q, dt, x1, L1);
+    if (params.quasi_static.integrator == Integrator::heun) {
+      // Predictor-corrector: velocity at the predicted state, then the mean of both.
+      Eigen::VectorXd q1 = q;
+      if (list.needs_rebuild(x1, L1)) list.build(x1, r, L1, params.model.contact_eta, skin(), threads);
+      Eigen::VectorXd q2 = q1;
+      if (!evaluate(x1, L1, t + dt, q2)) return false;
+      const Eigen::VectorXd qm = 0.5 * (q1 + q2);
+      advance(x, box, qm, dt, x1, L1);
+      q = q2;
+    }
+    const double rho0 = density();
+    x = std::move(x1);
+    box = L1;
+    const double t0 = t;
+    t += dt;
+    ++step_count;
+    record_crossings(t0, rho0, t, density());
+    return true;
+  }
+
+  // ---- checkpoint ----
+  std::string serialize() const {
+    ByteWriter w;
+    w.put(kCheckpointMagic);
+    w.put(kCheckpointVersion);
+    w.put_string(params_fingerprint(params));
+    w.put(n);
+    w.put_vector(x);
+    w.put_vector(r);
+    w.put_vector(id);
+    w.put(box);
+    w.put(t);
+    w.put(step_count);
+    w.put_vector(std::vector<double>(q.data(), q.data() + q.size()));
+    const NeighborList::Saved s = list.save();
+    w.put_vector(s.pairs);
+    w.put_vector(s.x_ref);
+    w.put(s.box_ref);
+    w.put(s.eta);
+    w.put(s.skin);
+    w.put(s.rc_max);
+    w.put(s.builds);
+    w.put(rebuilds_since_sort);
+    w.put_vector(prev_contact_keys);
+    w.put(have_prev_contacts);
+    w.put(formed_since_sample);
+    w.put(lost_since_sample);
+    w.put(law_evaluations);
+    w.put(out_of_range_evaluations);
+    w.put(cg_iterations_total);
+    w.put_vector(samples);
+    w.put(t_cross);
+    w.put(wall_now());
+    w.put(stopped);
+    w.put(static_cast<int>(failure));
+    w.put_string(failure_message);
+    w.put_string(stop_reason);
+    w.put(volume_solid);
+    return w.finish_with_checksum();
+  }
+
+  void deserialize(const std::string& path, const SimulationParams& p) {
+    ByteReader rd(read_file_bytes(path), path);
+    if (rd.get<std::uint64_t>() != kCheckpointMagic) throw InputError(path + ": not a sinter checkpoint");
+    const auto version = rd.get<std::uint32_t>();
+    if (version != kCheckpointVersion)
+      throw InputError(path + ": checkpoint version " + std::to_string(version) + ", this build reads " +
+                       std::to_string(kCheckpointVersion));
+    if (rd.get_string() != params_fingerprint(p))
+      throw InputError(path + ": checkpoint was written with different parameters");
+    validate_params(p);
+    params = p;
+    threads = p.threads;
+    tables = &tables_for(p);
+    program = TemperatureProgram(p.temperature);
+    n = rd.get<int>();
+    x = rd.get_vector<Vec3>();
+    r = rd.get_vector<double>();
+    id = rd.get_vector<int>();
+    box = rd.get<double>();
+    t = rd.get<double>();
+    step_count = rd.get<long>();
+    const auto qv = rd.get_vector<double>();
+    q = Eigen::Map<const Eigen::VectorXd>(qv.data(), static_cast<Eigen::Index>(qv.size()));
+    NeighborList::Saved s;
+    s.pairs = rd.get_vector<std::pair<int, int>>();
+    s.x_ref = rd.get_vector<Vec3>();
+    s.box_ref = rd.get<double>();
+    s.eta = rd.get<double>();
+    s.skin = rd.get<double>();
+    s.rc_max = rd.get<double>();
+    s.builds = rd.get<long>();
+    list.restore(std::move(s));
+    rebuilds_since_sort = rd.get<long>();
+    prev_contact_keys = rd.get_vector<std::uint64_t>();
+    have_prev_contacts = rd.get<bool>();
+    formed_since_sample = rd.get<long>();
+    lost_since_sample = rd.get<long>();
+    law_evaluations = rd.get<long>();
+    out_of_range_evaluations = rd.get<long>();
+    cg_iterations_total = rd.get<long>();
+    samples = rd.get_vector<Sample>();
+    t_cross = rd.get<std::array<double, 4>>();
+    wall_before = rd.get<double>();
+    stopped = rd.get<bool>();
+    failure = static_cast<Failure>(rd.get<int>());
+    failure_message = rd.get_string();
+    stop_reason = rd.get_string();
+    volume_solid = rd.get<double>();
+    if (!rd.at_end() || n < 0 || x.size() != std::size_t(n) || r.size() != std::size_t(n) ||
+        id.size() != std::size_t(n) || q.size() != 6 * n + 1)
+      throw InputError(path + ": inconsistent checkpoint contents");
+    wall_start = std::chrono::steady_clock::now();
+  }
+};
+
+Simulation::Simulation(const Configuration& packing, const SimulationParams& params)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->init(packing, params);
+}
+Simulation::Simulation(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Simulation::~Simulation() = default;
+Simulation::Simulation(Simulation&&) noexcept = default;
+Simulation& Simulation::operator=(Simulation&&) noexcept = default;
+
+Simulation Simulation::restore(const std::string& path, const SimulationParams& params) {
+  auto impl = std::make_unique<Impl>();
+  impl->deserialize(path, params);
+  return Simulation(std::move(impl));
+}
+
+void Simulation::save_checkpoint(const std::string& path) const {
+  write_file_atomic(path, impl_->serialize());
+}
+
+bool Simulation::step() { return impl_->step(); }
+bool Simulation::stopped() const { return impl_->stopped; }
+
+void Simulation::run(const std::function<void(const Sample&)>& on_sample,
+                     const std::function<bool()>& should_pause) {
+  std::size_t reported = impl_->samples.size();
+  while (!impl_->stopped) {
+    if (should_pause && should_pause()) return;
+    impl_->step();
+    for (; reported < impl_->samples.size(); ++reported)
+      if (on_sample) on_sample(impl_->samples[reported]);
+  }
+}
+
+Sample Simulation::current_sample() const { return impl_->make_sample(); }
+const std::vector<Sample>& Simulation::samples() const { return impl_->samples; }
+
+Summary Simulation::summary() const {
+  const Impl& m = *impl_;
+  Summary s;
+  s.time_to_density_s = m.t_cross;
+  s.final_density = m.density();
+  s.final_mean_z = m.samples.empty() ? 0 : m.samples.back().mean_z;
+  s.final_time_s = m.t;
+  s.steps = m.step_count;
+  s.failure = m.failure;
+  s.failure_message = m.failure_message;
+  s.stop_reason = m.stop_reason;
+  s.law_evaluations = m.law_evaluations;
+  s.out_of_range_fraction = m.law_evaluations ? double(m.out_of_range_evaluations) / m.law_evaluations : 0;
+  s.cg_iterations_total = m.cg_iterations_total;
+  s.neighbor_rebuilds = m.list.builds();
+  return s;
+}
+
+Configuration Simulation::configuration() const {
+  const Impl& m = *impl_;
+  Configuration c;
+  c.box_m = m.box;
+  c.position_m.resize(m.n);
+  c.radius_m.resize(m.n);
+  for (int k = 0; k < m.n; ++k) {
+    c.position_m[m.id[k]] = m.x[k];
+    c.radius_m[m.id[k]] = m.r[k];
+  }
+  return c;
+}
+
+const SimulationParams& Simulation::params() const { return impl_->params; }
+const QuasiStaticSystem& Simulation::last_system() const { return impl_->sys; }
+const Eigen::VectorXd& Simulation::last_solution() const { return impl_->q; }
+long Simulation::neighbor_rebuilds() const { return impl_->list.builds(); }
+
+}  // namespace sinter

@@ -1,0 +1,59 @@
+#pragma once
+// Test fixtures: perfect lattices and random packings.
+#include <random>
+
+#include "sinter/configuration.hpp"
+
+namespace sinter::test {
+
+// Simple cubic: n^3 spheres of radius R at spacing s R.
+inline Configuration sc_lattice(int n, double R, double s) {
+  Configuration c;
+  const double d = s * R;
+  c.box_m = n * d;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k) {
+        c.position_m.push_back(Vec3(i + 0.5, j + 0.5, k + 0.5) * d);
+        c.radius_m.push_back(R);
+      }
+  return c;
+}
+
+// Body-centred cubic: 2 n^3 spheres, nearest-neighbour distance s R.
+inline Configuration bcc_lattice(int n, double R, double s) {
+  Configuration c;
+  const double a = 2 * s * R / std::sqrt(3.0);
+  c.box_m = n * a;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        for (int b = 0; b < 2; ++b) {
+          c.position_m.push_back((Vec3(i + 0.25, j + 0.25, k + 0.25) + 0.5 * b * Vec3::Ones()) * a);
+          c.radius_m.push_back(R);
+        }
+  return c;
+}
+
+// Random overlapping-allowed spheres, log-normal radii (median R, sigma), at density rho, then
+// pulled together so that many pairs are within the contact criterion: a cheap stand-in for a
+// green packing in tests of the law and the assembly (not a physical packing).
+inline Configuration random_packing(int n, double R, double sigma, double rho, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0, 1);
+  std::uniform_real_distribution<double> u(0, 1);
+  Configuration c;
+  double vol = 0;
+  for (int i = 0; i < n; ++i) {
+    double z = g(rng);
+    z = std::max(-3.0, std::min(3.0, z));
+    const double r = R * std::exp(sigma * z);
+    c.radius_m.push_back(r);
+    vol += 4.0 / 3.0 * 3.14159265358979 * r * r * r;
+  }
+  c.box_m = std::cbrt(vol / rho);
+  for (int i = 0; i < n; ++i) c.position_m.push_back(Vec3(u(rng), u(rng), u(rng)) * c.box_m);
+  return c;
+}
+
+}  // namespace sinter::test
