@@ -1,5 +1,77 @@
-// Placeholder so the executable links while this subcommand group is being written.
+// `sinter simulate`: one run from a packing file and a parameters JSON, samples to CSV.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
 #include "commands.hpp"
+#include "sinter/campaign/study.hpp"
+#include "sinter/configuration.hpp"
+#include "sinter/sample_csv.hpp"
+#include "sinter/simulation.hpp"
+
 namespace sinter::app {
-void register_simulate(CLI::App&) {}
+
+namespace {
+struct SimulateOptions {
+  std::string packing, params, out, checkpoint;
+  int threads = 0;
+};
+
+nlohmann::json read_json_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open parameters file");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path + ": malformed JSON: " + e.what());
+  }
+}
+
+void run_simulate(const SimulateOptions& o) {
+  // Read and validate everything before writing anything.
+  const Configuration packing = read_configuration(o.packing);
+  SimulationParams p = campaign::simulation_params_from_json(read_json_file(o.params), o.params);
+  if (o.threads > 0) p.threads = o.threads;
+  const std::filesystem::path out(o.out);
+  if (out.has_parent_path() && !std::filesystem::is_directory(out.parent_path()))
+    throw InputError(o.out + ": directory does not exist");
+  Simulation sim = (!o.checkpoint.empty() && std::filesystem::exists(o.checkpoint))
+                       ? Simulation::restore(o.checkpoint, p)
+                       : Simulation(packing, p);
+  std::ostringstream csv;
+  write_samples_csv_header(csv);
+  const bool tty = isatty(fileno(stderr));
+  sim.run([&](const Sample& s) {
+    std::fprintf(stderr, tty ? "\rt = %9.1f s  T = %7.1f K  density = %.4f  Z = %.3f   " :
+                               "t = %.1f s  T = %.1f K  density = %.4f  Z = %.3f\n",
+                 s.t_s, s.temperature_K, s.density, s.mean_z);
+  });
+  if (tty) std::fprintf(stderr, "\n");
+  for (const Sample& s : sim.samples()) write_sample_csv_row(csv, s);
+  write_file_atomic(o.out, csv.str());
+  if (!o.checkpoint.empty()) sim.save_checkpoint(o.checkpoint);
+  const Summary sum = sim.summary();
+  std::fprintf(stderr, "stopped: %s; %ld steps; final density %.4f, Z %.3f, t %.1f s; "
+                       "out-of-table fraction %.3g\n",
+               sum.stop_reason.c_str(), sum.steps, sum.final_density, sum.final_mean_z,
+               sum.final_time_s, sum.out_of_range_fraction);
+  if (sum.failure != Failure::none)
+    throw std::runtime_error("run failed (" + to_string(sum.failure) + "): " + sum.failure_message);
+}
+}  // namespace
+
+void register_simulate(CLI::App& app) {
+  auto o = std::make_shared<SimulateOptions>();
+  CLI::App* cmd = app.add_subcommand("simulate", "One sintering run: packing + parameters -> CSV of samples");
+  cmd->add_option("--packing", o->packing, "packing file (.sinp binary or extended .xyz)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--params", o->params, "parameters JSON (material, model, temperature, scheme, stop, output)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--out", o->out, "CSV of sampled observables")->required();
+  cmd->add_option("--checkpoint", o->checkpoint, "continue from this checkpoint if it exists; save the final state there");
+  cmd->add_option("--threads", o->threads, "OpenMP threads (overrides the parameters)");
+  cmd->callback([o] { run_simulate(*o); });
+}
+
 }  // namespace sinter::app

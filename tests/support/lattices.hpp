@@ -56,4 +56,44 @@ inline Configuration random_packing(int n, double R, double sigma, double rho, u
   return c;
 }
 
+// Aggregate-like packing: each new sphere is placed at a random direction from a random earlier
+// one at a centre distance (r_i + r_j) * U(0.996, 1.006) and kept if it overlaps no other sphere
+// by more than 0.4 %. All contacts are then in the trusted table range (s in ~[1.99, 2.016]).
+inline Configuration contact_packing(int n, double R, double sigma, double rho, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0, 1);
+  std::uniform_real_distribution<double> u(0, 1);
+  Configuration c;
+  double vol = 0;
+  std::vector<double> radii;
+  for (int i = 0; i < n; ++i) {
+    const double z = std::max(-3.0, std::min(3.0, g(rng)));
+    radii.push_back(R * std::exp(sigma * z));
+    vol += 4.0 / 3.0 * 3.14159265358979 * std::pow(radii.back(), 3);
+  }
+  c.box_m = std::cbrt(vol / rho);
+  c.position_m.push_back(Vec3(u(rng), u(rng), u(rng)) * c.box_m);
+  c.radius_m.push_back(radii[0]);
+  for (int i = 1; i < n; ++i) {
+    for (int attempt = 0; attempt < 100000; ++attempt) {
+      const int j = static_cast<int>(u(rng) * c.size());
+      Vec3 dir(g(rng), g(rng), g(rng));
+      dir.normalize();
+      Vec3 x = c.position_m[j] + dir * (radii[i] + c.radius_m[j]) * (0.996 + 0.01 * u(rng));
+      for (int k = 0; k < 3; ++k) x[k] -= c.box_m * std::floor(x[k] / c.box_m);
+      bool ok = true;
+      for (std::size_t k = 0; k < c.size() && ok; ++k) {
+        const double d = minimum_image(x - c.position_m[k], c.box_m).norm();
+        ok = d > (radii[i] + c.radius_m[k]) * 0.996;
+      }
+      if (ok) {
+        c.position_m.push_back(x);
+        c.radius_m.push_back(radii[i]);
+        break;
+      }
+    }
+  }
+  return c;
+}
+
 }  // namespace sinter::test

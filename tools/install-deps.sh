@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages sinter needs (idempotent; skips apt when all are present).
+set -euo pipefail
+pkgs=(build-essential cmake git pkg-config libeigen3-dev nlohmann-json3-dev libsqlite3-dev sqlite3
+      libcli11-dev libfmt-dev libspdlog-dev libvalijson-dev libssl-dev googletest libgtest-dev
+      libbenchmark-dev gnuplot-nox)
+missing=()
+for p in "${pkgs[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
+if ((${#missing[@]})); then
+  SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
