@@ -1,6 +1,7 @@
 #include "sinter/tables.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -96,6 +97,8 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
   };
   std::map<std::string, Rows> rows;  // key: lattice/branch
   double psi = -1;
+  std::map<std::string, std::pair<double, double>> all_s;  // s range of every row, trusted or not
+  for (const char* k : {"sc/closed_pores", "sc/open_pores"}) all_s[k] = {1e9, -1e9};
   for (int lineno = 2; std::getline(in, line); ++lineno) {
     if (line.empty()) continue;
     std::vector<std::string> f;
@@ -120,6 +123,10 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
                          " is not a number: '" + get(name) + "'");
       }
     };
+    const std::string key = get("lattice") + "/" + get("branch");
+    auto& range = all_s[key];
+    range.first = std::min(range.first, num("s"));
+    range.second = std::max(range.second, num("s"));
     if (num("trusted") != 1) continue;
     psi = num("psi_deg");
     Rows& r = rows[get("lattice") + "/" + get("branch")];
@@ -138,7 +145,11 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
   out.sc.z = 6;
   out.sc.branches.push_back(branch("sc/closed_pores"));
   out.sc.branches.push_back(branch("sc/open_pores"));
-  out.sc.s_jump = 0.5 * (out.sc.branches[0].hi() + out.sc.branches[1].lo());
+  // The branch switch lies between the last closed-pore row and the first open-pore row of the
+  // data, trusted or not (psi60: 1.71 and 1.72, so s_jump = 1.715 as its README states).
+  out.sc.s_jump = 0.5 * (all_s["sc/closed_pores"].second + all_s["sc/open_pores"].first);
+  if (!(out.sc.s_jump > out.sc.branches[0].hi() - 1e-12 && out.sc.s_jump < out.sc.branches[1].lo()))
+    throw InputError(path + ": sc branches overlap in s");
   out.bcc.z = 8;
   out.bcc.branches.push_back(branch("bcc/open_pores"));
   return out;

@@ -23,7 +23,7 @@ class SurfaceBranch {
  public:
   // Knots s (ascending), values X and Fhat at the knots.
   SurfaceBranch(const std::vector<double>& s, const std::vector<double>& X,
-                const std::vector<double>& F, double grid_step = 2.5e-4);
+                const std::vector<double>& F, double grid_step = 1e-4);
   SurfacePoint operator()(double s) const {
     if (s < lo_ || s > hi_) return extrapolate(s);
     const double u = (s - lo_) * inv_h_;

@@ -1,0 +1,144 @@
+// The contact law as a value type: Z blending (MODEL.md section 4), the table treatment (knots,
+// jump, extrapolation, out-of-range flag), size mappings and tangential laws.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "sinter/contact_law.hpp"
+#include "sinter/tables.hpp"
+
+using namespace sinter;
+
+TEST(ZBlending, HandValues) {
+  // p(Z) = p6 + (p8 - p6) w(Z): w(6) = 0, w(8) = 1, w(10) = 2 (linear), w(4) = -1/2 (quartic).
+  EXPECT_DOUBLE_EQ(z_blend_weight(6), 0.0);
+  EXPECT_DOUBLE_EQ(z_blend_weight(8), 1.0);
+  EXPECT_DOUBLE_EQ(z_blend_weight(10), 2.0);
+  EXPECT_DOUBLE_EQ(z_blend_weight(4), -0.5);
+  // With p6 = 1, p8 = 3: p(4) = 3 p6/2 - p8/2 = 0, p(10) = 5.
+  auto p = [](double z) { return 1 + (3 - 1) * z_blend_weight(z); };
+  EXPECT_DOUBLE_EQ(p(4), 0.0);
+  EXPECT_DOUBLE_EQ(p(10), 5.0);
+  // Slope continuity at 6: one-sided difference quotients agree to 1e-6 (h = 1e-6, O(h) error).
+  const double h = 1e-6;
+  EXPECT_NEAR((z_blend_weight(6) - z_blend_weight(6 - h)) / h, 0.5, 1e-5);
+  EXPECT_NEAR((z_blend_weight(6 + h) - z_blend_weight(6)) / h, 0.5, 1e-9);  // round-off of the quotient
+  // Z = 5 by hand: (625 - 550 - 504) / 1200.
+  EXPECT_DOUBLE_EQ(z_blend_weight(5), -429.0 / 1200.0);
+}
+
+namespace {
+struct Row {
+  std::string lattice, branch;
+  double s, X, F;
+  int trusted;
+};
+std::vector<Row> read_rows() {
+  std::ifstream in(std::string(SINTER_DATA_DIR) + "/psi60.csv");
+  std::string line;
+  std::getline(in, line);
+  std::vector<Row> rows;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::vector<std::string> f;
+    std::string cell;
+    while (std::getline(ss, cell, ',')) f.push_back(cell);
+    rows.push_back({f[0], f[4], std::stod(f[3]), std::stod(f[5]), std::stod(f[6]), std::stoi(f[10])});
+  }
+  return rows;
+}
+}  // namespace
+
+TEST(EquilibriumTables, InterpolantPassesThroughTrustedRows) {
+  const auto& t = shipped_equilibrium_surfaces();
+  int checked = 0;
+  for (const Row& r : read_rows()) {
+    if (!r.trusted) continue;
+    const SurfacePoint p = (r.lattice == "sc") ? t.sc(r.s) : t.bcc(r.s);
+    // Resampled spline: knots reproduced to 1e-9 relative (grid 1e-4, cubic Hermite).
+    EXPECT_NEAR(p.X, r.X, 1e-9 * r.X) << r.lattice << " s = " << r.s;
+    EXPECT_NEAR(p.Fhat, r.F, 1e-9 * r.F) << r.lattice << " s = " << r.s;
+    EXPECT_FALSE(p.out_of_range);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 68);  // trusted rows in psi60.csv
+}
+
+TEST(EquilibriumTables, ScJumpIsKeptAndUntrustedGapIsFlagged) {
+  const auto& t = shipped_equilibrium_surfaces();
+  EXPECT_NEAR(t.sc.s_jump, 1.715, 1e-12);  // between the last closed- and first open-pore rows
+  const SurfacePoint below = t.sc(t.sc.s_jump - 1e-9), above = t.sc(t.sc.s_jump);
+  // The physical jump the data README states: "from about 3.45 to about 4.98" (within 3 %).
+  EXPECT_NEAR(below.Fhat, 4.98, 0.03 * 4.98);
+  EXPECT_NEAR(above.Fhat, 3.45, 0.03 * 3.45);
+  EXPECT_TRUE(below.out_of_range);
+  EXPECT_TRUE(above.out_of_range);
+  EXPECT_FALSE(t.sc(1.745).out_of_range);
+  EXPECT_TRUE(t.bcc(1.81).out_of_range);
+  EXPECT_TRUE(t.sc(2.05).out_of_range);
+}
+
+TEST(EquilibriumTables, LinearExtrapolationBeyondTheEnds) {
+  const auto& t = shipped_equilibrium_surfaces();
+  // Beyond the last knot the value continues with the end slope: second differences vanish.
+  const double a = t.bcc(2.07).Fhat, b = t.bcc(2.08).Fhat, c = t.bcc(2.09).Fhat;
+  EXPECT_NEAR(a - 2 * b + c, 0.0, 1e-12);
+  EXPECT_NEAR(t.bcc(2.06 + 1e-9).Fhat, t.bcc(2.06).Fhat, 1e-8);  // continuous at the end
+}
+
+TEST(EquilibriumTables, MalformedFileIsRefusedWithItsName) {
+  const std::string path = ::testing::TempDir() + "/bad_table.csv";
+  std::ofstream(path) << "lattice,Z,psi_deg,s,branch,X,Fhat,trusted\nsc,6,60,abc,open_pores,0.4,1.7,1\n";
+  try {
+    load_equilibrium_surfaces(path);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad_table.csv:2"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ContactLaw, EqualSpheresAtZ6UseTheScTableExactly) {
+  Material m;
+  ModelOptions o;
+  const auto& t = shipped_equilibrium_surfaces();
+  const ContactLaw law = ContactLaw::at(m, o, t, 1500, 6);
+  const double R = 75e-9, s = 1.9;
+  const ContactCoefficients c = law.evaluate(R, R, s * R, 6, 6);
+  EXPECT_DOUBLE_EQ(c.s, s);
+  EXPECT_DOUBLE_EQ(c.neck_ratio, t.sc(s).X);
+  EXPECT_DOUBLE_EQ(c.sintering_force_N, m.surface_energy_J_m2 * R * t.sc(s).Fhat);
+  const double kin = kBoltzmann * 1500 / (m.atomic_volume_m3 * grain_boundary_diffusivity(m, 1500));
+  EXPECT_NEAR(c.eta_n, kPi * std::pow(c.neck_radius_m, 4) * kin / 8, 1e-14 * c.eta_n);
+  EXPECT_NEAR(c.eta_t, m.tangential_viscosity_mu * kPi * std::pow(c.neck_radius_m, 2) * R * R * kin / 8,
+              1e-14 * c.eta_t);
+}
+
+TEST(ContactLaw, VariantsAndOptions) {
+  Material m;
+  const auto& t = shipped_equilibrium_surfaces();
+  const double R = 75e-9;
+  ModelOptions o;
+  o.variant = ModelVariant::constant_z8;
+  EXPECT_DOUBLE_EQ(ContactLaw::at(m, o, t, 1500, 4).evaluate(R, R, 1.9 * R, 3, 5).z, 8.0);
+  o = ModelOptions{};
+  EXPECT_DOUBLE_EQ(ContactLaw::at(m, o, t, 1500, 4).evaluate(R, R, 1.9 * R, 3, 6).z, 4.5);
+  o.contact_z = ContactZ::global_mean;
+  EXPECT_DOUBLE_EQ(ContactLaw::at(m, o, t, 1500, 5.25).evaluate(R, R, 1.9 * R, 3, 6).z, 5.25);
+  // Size mappings for a 2:1 pair touching: overlap gives s = 2, paper_literal (ri+rj)^2/(2 ri rj) = 2.25.
+  o = ModelOptions{};
+  EXPECT_DOUBLE_EQ(ContactLaw::at(m, o, t, 1500, 6).evaluate(2 * R, R, 3 * R, 6, 6).s, 2.0);
+  o.size_mapping = SizeMapping::paper_literal;
+  EXPECT_DOUBLE_EQ(ContactLaw::at(m, o, t, 1500, 6).evaluate(2 * R, R, 3 * R, 6, 6).s, 2.25);
+  // scaled_normal tangential law: eta_t = mu eta_n.
+  o = ModelOptions{};
+  o.tangential_law = TangentialLaw::scaled_normal;
+  const auto c = ContactLaw::at(m, o, t, 1500, 6).evaluate(R, R, 1.9 * R, 6, 6);
+  EXPECT_DOUBLE_EQ(c.eta_t, m.tangential_viscosity_mu * c.eta_n);
+  // Out-of-range flag only from tables with a nonzero weight: Z = 6 ignores bcc at s = 1.75.
+  o = ModelOptions{};
+  const ContactLaw law = ContactLaw::at(m, o, t, 1500, 6);
+  EXPECT_FALSE(law.evaluate(R, R, 1.75 * R, 6, 6).out_of_range);
+  EXPECT_TRUE(law.evaluate(R, R, 1.75 * R, 7, 7).out_of_range);
+}
