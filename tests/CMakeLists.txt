@@ -18,5 +18,7 @@ foreach(src ${TEST_SOURCES})
   else()
     target_link_libraries(${name} PRIVATE sinter_solver GTest::gtest_main)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  # ctest -j2 runs two 2-thread tests on 2 cores: spinning OpenMP barriers would stall them.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=passive")
 endforeach()

@@ -1,0 +1,103 @@
+// Checkpoints: round trip, bitwise-identical continuation (same thread count), and refusal of
+// corrupt, truncated or mismatched files with a clear error.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "sinter/binary_io.hpp"
+#include "sinter/simulation.hpp"
+#include "support/lattices.hpp"
+
+using namespace sinter;
+
+namespace {
+
+Configuration jittered_sc(unsigned seed) {
+  Configuration c = test::sc_lattice(6, 75e-9, 1.99);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (auto& x : c.position_m) x += Vec3(u(rng), u(rng), u(rng)) * 0.004 * 75e-9;
+  return c;
+}
+
+SimulationParams params() {
+  SimulationParams p;
+  p.threads = 2;
+  p.stop.density = 0.0;
+  p.stop.steps = 120;
+  p.neighbor_skin_fraction = 0.01;  // small skin: several rebuilds and a spatial sort in the run
+  p.sort_every_rebuilds = 2;
+  p.output.every_time_s = 5;
+  return p;
+}
+
+void expect_same_state(const Simulation& a, const Simulation& b) {
+  const Configuration ca = a.configuration(), cb = b.configuration();
+  ASSERT_EQ(ca.size(), cb.size());
+  EXPECT_EQ(0, std::memcmp(ca.position_m.data(), cb.position_m.data(), sizeof(Vec3) * ca.size()));  // bitwise
+  EXPECT_EQ(ca.box_m, cb.box_m);
+  EXPECT_EQ(a.summary().final_time_s, b.summary().final_time_s);
+  ASSERT_EQ(a.samples().size(), b.samples().size());
+  for (std::size_t k = 0; k < a.samples().size(); ++k) {
+    EXPECT_EQ(a.samples()[k].t_s, b.samples()[k].t_s);
+    EXPECT_EQ(a.samples()[k].density, b.samples()[k].density);
+    EXPECT_EQ(a.samples()[k].contacts_formed, b.samples()[k].contacts_formed);
+  }
+}
+
+}  // namespace
+
+TEST(Checkpoint, ContinuationIsBitwiseIdentical) {
+  const std::string path = ::testing::TempDir() + "/run.ckpt";
+  const Configuration c = jittered_sc(1);
+  Simulation straight(c, params());
+  straight.run({});
+  ASSERT_EQ(straight.summary().stop_reason, "steps");
+  ASSERT_GE(straight.neighbor_rebuilds(), 3);  // the state crosses rebuilds and sorts
+
+  Simulation first(c, params());
+  for (int k = 0; k < 55; ++k) first.step();
+  first.save_checkpoint(path);
+  Simulation resumed = Simulation::restore(path, params());
+  resumed.run({});
+  expect_same_state(straight, resumed);
+  // The interrupted object itself continues identically too (saving has no side effects).
+  first.run({});
+  expect_same_state(straight, first);
+}
+
+TEST(Checkpoint, CorruptTruncatedAndMismatchedAreRefused) {
+  const std::string path = ::testing::TempDir() + "/ok.ckpt";
+  Simulation sim(jittered_sc(2), params());
+  for (int k = 0; k < 5; ++k) sim.step();
+  sim.save_checkpoint(path);
+  const std::string bytes = read_file_bytes(path);
+  auto expect_refused = [&](const std::string& content, const SimulationParams& p, const char* needle) {
+    const std::string bad = ::testing::TempDir() + "/bad.ckpt";
+    std::ofstream(bad, std::ios::binary) << content;
+    try {
+      Simulation::restore(bad, p);
+      ADD_FAILURE() << "accepted: " << needle;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("bad.ckpt"), std::string::npos) << e.what();
+    }
+  };
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x10;
+  expect_refused(flipped, params(), "checksum");
+  expect_refused(bytes.substr(0, bytes.size() / 3), params(), "checksum");
+  expect_refused(bytes.substr(0, 10), params(), "truncated");
+  SimulationParams other = params();
+  other.material.surface_energy_J_m2 *= 2;
+  expect_refused(bytes, other, "different parameters");
+  EXPECT_THROW(Simulation::restore(::testing::TempDir() + "/missing.ckpt", params()), InputError);
+  // Other threads and stop criteria are allowed on restore.
+  SimulationParams more = params();
+  more.threads = 1;
+  more.stop.steps = 10;
+  EXPECT_NO_THROW(Simulation::restore(path, more));
+}

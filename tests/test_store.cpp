@@ -1,0 +1,351 @@
+// The SQLite store: schema/migrations, concurrent creation, bad files, views, claims, takeover.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "sinter/campaign/export.hpp"
+#include "sinter/campaign/provenance.hpp"
+#include "sinter/campaign/store.hpp"
+#include "sinter/campaign/study.hpp"
+
+namespace fs = std::filesystem;
+using namespace sinter;
+using namespace sinter::campaign;
+
+namespace {
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() /
+           ("sinter-test-store-" + std::to_string(getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  std::string file(const std::string& n) const { return (path / n).string(); }
+};
+
+std::int64_t scalar(Db& db, const std::string& sql) {
+  auto st = db.prepare(sql);
+  EXPECT_TRUE(st.step()) << sql;
+  return st.int64(0);
+}
+
+std::set<std::string> listing(const fs::path& dir) {
+  std::set<std::string> s;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    s.insert(e.path().string() + ":" + (e.is_regular_file() ? std::to_string(e.file_size()) : "d"));
+  return s;
+}
+
+// A study built by hand (the store must not depend on the study file format).
+Study tiny_study(const std::string& name, const std::vector<std::string>& axes, int runs) {
+  Study s;
+  s.name = name;
+  s.path = "/nowhere/" + name + ".json";
+  s.file_sha256 = sha256_hex(name);
+  s.document = {{"name", name}};
+  s.axis_names = axes;
+  PackingSpec p;
+  p.params = {{"seed", 7}, {"n_particles", 100}};
+  p.id = sha256_hex("packing-" + name);
+  s.packings.push_back(p);
+  for (int k = 0; k < runs; ++k) {
+    RunSpec r;
+    r.study = name;
+    for (std::size_t a = 0; a < axes.size(); ++a) r.axes[axes[a]] = k * 10 + static_cast<int>(a);
+    r.params = {{"k", k}, {"study", name}};
+    r.id = sha256_hex(name + std::to_string(k));
+    r.packing = p;
+    s.runs.push_back(r);
+  }
+  return s;
+}
+
+Owner other_dead_owner() {
+  pid_t pid = fork();
+  if (pid == 0) _exit(0);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  Owner o = current_owner();
+  o.pid = pid;  // reaped: no such process any more
+  return o;
+}
+
+}  // namespace
+
+TEST(Store, FreshDatabaseHasSchemaVersionWalAndViews) {
+  TempDir t;
+  Db db = Db::open(t.file("a.db"), OpenMode::read_write);
+  EXPECT_EQ(scalar(db, "PRAGMA user_version"), kSchemaVersion);
+  EXPECT_EQ(scalar(db, "PRAGMA application_id"), kApplicationId);
+  auto jm = db.prepare("PRAGMA journal_mode");
+  ASSERT_TRUE(jm.step());
+  EXPECT_EQ(jm.text(0), "wal");
+  for (const char* v : {"runs", "curves", "summaries", "provenance", "packings", "attempts", "axes", "studies"})
+    EXPECT_EQ(scalar(db, std::string("SELECT count(*) FROM sqlite_schema WHERE type='view' AND name='") + v + "'"), 1) << v;
+  // Reopening applies no migration twice.
+  Db again = Db::open(t.file("a.db"), OpenMode::read_write);
+  EXPECT_EQ(scalar(again, "SELECT count(*) FROM sqlite_schema WHERE type='table' AND name='task'"), 1);
+}
+
+TEST(Store, SeveralProcessesCreatingOneFreshFileAtOnce) {
+  TempDir t;
+  const std::string path = t.file("race.db");
+  const int n = 8;
+  std::vector<pid_t> kids;
+  for (int k = 0; k < n; ++k) {
+    pid_t pid = fork();
+    if (pid == 0) {
+      try {
+        Store s(Db::open(path, OpenMode::read_write));
+        s.set_meta("writer" + std::to_string(k), "x");
+        _exit(0);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "child %d: %s\n", k, e.what());
+        _exit(1);
+      }
+    }
+    kids.push_back(pid);
+  }
+  for (pid_t p : kids) {
+    int st = 0;
+    waitpid(p, &st, 0);
+    EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0);
+  }
+  Db db = Db::open(path, OpenMode::read_only);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM meta WHERE key LIKE 'writer%'"), n);
+  EXPECT_EQ(scalar(db, "PRAGMA user_version"), kSchemaVersion);
+  auto st = db.prepare("PRAGMA integrity_check");
+  ASSERT_TRUE(st.step());
+  EXPECT_EQ(st.text(0), "ok");
+}
+
+TEST(Store, NonSqliteFileIsRefusedAndLeftUntouched) {
+  TempDir t;
+  const std::string path = t.file("notes.db");
+  {
+    std::ofstream f(path);
+    f << "this is not a database, just some text that is long enough to be a page header.\n";
+  }
+  auto before = listing(t.path);
+  try {
+    Db::open(path, OpenMode::read_write);
+    FAIL() << "opened a text file as a database";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("not a readable SQLite database"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(Db::open(path, OpenMode::read_only), InputError);
+  EXPECT_EQ(listing(t.path), before);
+}
+
+TEST(Store, ForeignAndNewerDatabasesAreRefused) {
+  TempDir t;
+  {
+    Db foreign;
+    sqlite3* h = nullptr;
+    sqlite3_open(t.file("foreign.db").c_str(), &h);
+    sqlite3_exec(h, "CREATE TABLE x(a); PRAGMA user_version=3;", nullptr, nullptr, nullptr);
+    sqlite3_close(h);
+  }
+  try {
+    Db::open(t.file("foreign.db"), OpenMode::read_write);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a sinter campaign store"), std::string::npos) << e.what();
+  }
+  {
+    Db db = Db::open(t.file("newer.db"), OpenMode::read_write);
+    db.exec("PRAGMA user_version=" + std::to_string(kSchemaVersion + 1));
+  }
+  try {
+    Db::open(t.file("newer.db"), OpenMode::read_write);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("newer"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Store, ReadOnlyOpenNeverWritesOrCreates) {
+  TempDir t;
+  EXPECT_THROW(Db::open(t.file("missing.db"), OpenMode::read_only), InputError);
+  EXPECT_FALSE(fs::exists(t.file("missing.db")));
+  { Store s(Db::open(t.file("a.db"), OpenMode::read_write)); s.set_meta("k", "v"); }
+  Db ro = Db::open(t.file("a.db"), OpenMode::read_only);
+  EXPECT_THROW(ro.exec("INSERT INTO meta VALUES ('x','y')"), std::runtime_error);
+  std::ostringstream out;
+  EXPECT_THROW(run_query(t.file("a.db"), "DELETE FROM meta", out), InputError);
+  EXPECT_EQ(run_query(t.file("a.db"), "SELECT value FROM meta WHERE key='k'", out), 1);
+  EXPECT_EQ(out.str(), "value\nv\n");
+}
+
+TEST(Store, UnwritableDirectoryGivesAClearError) {
+  if (geteuid() == 0) GTEST_SKIP() << "root can write anywhere";
+  TempDir t;
+  fs::create_directories(t.path / "ro");
+  fs::permissions(t.path / "ro", fs::perms::owner_read | fs::perms::owner_exec);
+  EXPECT_THROW(Db::open((t.path / "ro" / "a.db").string(), OpenMode::read_write), InputError);
+  fs::permissions(t.path / "ro", fs::perms::owner_all);
+}
+
+TEST(Store, NetworkFilesystemsAreRecognised) {
+  EXPECT_EQ(network_filesystem_name(0x6969), "nfs");
+  EXPECT_EQ(network_filesystem_name(0x0BD00BD0), "lustre");
+  EXPECT_EQ(network_filesystem_name(0x47504653), "gpfs");
+  EXPECT_EQ(network_filesystem_name(static_cast<long>(0xFF534D42UL)), "cifs");
+  EXPECT_EQ(network_filesystem_name(0xEF53), "");   // ext4
+  EXPECT_EQ(network_filesystem_name(0x58465342), "");  // xfs
+  EXPECT_EQ(network_filesystem_name(0x01021994), "");  // tmpfs
+}
+
+TEST(Store, RunsViewHasOneColumnPerAxisOfEveryStudy) {
+  TempDir t;
+  Store s(Db::open(t.file("a.db"), OpenMode::read_write));
+  s.register_study(tiny_study("alpha", {"Z0", "variant"}, 3));
+  s.register_study(tiny_study("beta", {"Z0", "seed"}, 2));
+  auto& db = s.db();
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM runs"), 5);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM runs WHERE study='alpha' AND variant IS NOT NULL"), 3);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM runs WHERE study='beta' AND variant IS NULL AND seed IS NOT NULL"), 2);
+  EXPECT_EQ(scalar(db, "SELECT Z0 FROM runs WHERE study='alpha' AND ordinal=2"), 20);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM axes WHERE study='alpha'"), 6);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM packings"), 2);
+  EXPECT_EQ(scalar(db, "SELECT seed FROM packings LIMIT 1"), 7);
+  // Registering again is idempotent.
+  s.register_study(tiny_study("alpha", {"Z0", "variant"}, 3));
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM runs"), 5);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM task WHERE kind='run'"), 5);
+}
+
+TEST(Store, ClaimsArePackingFirstExclusiveAndTakenOverFromDeadEngines) {
+  TempDir t;
+  Store s(Db::open(t.file("a.db"), OpenMode::read_write));
+  s.register_study(tiny_study("alpha", {"Z0"}, 2));
+  Owner me = current_owner();
+  auto p = s.claim_next("alpha", me);
+  ASSERT_TRUE(p);
+  EXPECT_EQ(p->kind, TaskKind::packing);
+  EXPECT_EQ(p->attempt, 1);
+  // The runs wait for their packing: nothing else is claimable now.
+  EXPECT_FALSE(s.claim_next("alpha", me));
+  AttemptOutcome done;
+  done.status = "done";
+  s.finish_attempt(*p, me, done, nullptr, nullptr, nullptr, "packings/x.sinp");
+  EXPECT_EQ(s.packing_artifact(p->id).value_or(""), "packings/x.sinp");
+
+  Owner dead = other_dead_owner();
+  auto r1 = s.claim_next("alpha", dead);
+  ASSERT_TRUE(r1);
+  EXPECT_EQ(r1->kind, TaskKind::run);
+  auto r2 = s.claim_next("alpha", me);
+  ASSERT_TRUE(r2);
+  EXPECT_NE(r1->id, r2->id);
+  EXPECT_FALSE(s.claim_next("alpha", me));
+  // The dead owner's claim is recognised (no manual unlock) and becomes claimable again.
+  EXPECT_EQ(s.take_over_dead(me), 1);
+  auto again = s.claim_next("alpha", me);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->id, r1->id);
+  EXPECT_EQ(again->attempt, 2);
+  // A live owner's claim is left alone.
+  EXPECT_EQ(s.take_over_dead(other_dead_owner()), 0);
+  EXPECT_EQ(scalar(s.db(), "SELECT count(*) FROM attempts WHERE failure_class='engine_lost'"), 1);
+}
+
+TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
+  TempDir t;
+  Store s(Db::open(t.file("a.db"), OpenMode::read_write));
+  s.register_study(tiny_study("alpha", {"Z0"}, 1));
+  Owner me = current_owner();
+  auto p = s.claim_next("alpha", me);
+  AttemptOutcome ok;
+  ok.status = "done";
+  s.finish_attempt(*p, me, ok, nullptr, nullptr, nullptr, "x.sinp");
+  auto r = s.claim_next("alpha", me);
+  ASSERT_TRUE(r);
+  std::vector<Sample> samples(5);
+  for (int k = 0; k < 5; ++k) {
+    samples[k].step = k * 10;
+    samples[k].t_s = 60.0 * k;
+    samples[k].density = 0.6 + 0.05 * k;
+    samples[k].mean_z = 5 + k;
+  }
+  Summary sum;
+  sum.time_to_density_s = {120, 180, std::nan(""), std::nan("")};
+  sum.final_density = 0.8;
+  sum.final_mean_z = 9;
+  sum.stop_reason = "density";
+  ProvenanceInfo prov = engine_provenance(2, 1);
+  prov.seed = 7;
+  ok.wall_s = 1.5;
+  ok.user_s = 1.25;
+  ok.peak_rss_kb = 1234;
+  s.finish_attempt(*r, me, ok, &samples, &sum, &prov);
+  auto& db = s.db();
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM curves WHERE run_id='" + r->id + "'"), 5);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM summaries WHERE time_to_080_s IS NULL AND time_to_070_s = 120"), 1);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM runs WHERE status='done'"), 1);
+  EXPECT_EQ(scalar(db, "SELECT seed FROM provenance"), 7);
+  EXPECT_EQ(scalar(db, "SELECT peak_rss_kb FROM provenance"), 1234);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM provenance WHERE cpu_count > 0 AND host <> '' AND "
+                       "study_sha256 IS NOT NULL AND git_describe IS NOT NULL"), 1);
+  EXPECT_TRUE(s.verify().empty());
+  // verify() notices a done run without its curve.
+  db.exec("DELETE FROM sample");
+  auto problems = s.verify();
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_NE(problems[0].find("no curve"), std::string::npos);
+}
+
+TEST(Store, RetryableFailureRequeuesAndNonRetryableFailsTheRunsOfAPacking) {
+  TempDir t;
+  Store s(Db::open(t.file("a.db"), OpenMode::read_write));
+  s.register_study(tiny_study("alpha", {"Z0"}, 2));
+  Owner me = current_owner();
+  auto p = s.claim_next("alpha", me);
+  AttemptOutcome retry;
+  retry.status = "queued";
+  retry.failure_class = "signal";
+  s.finish_attempt(*p, me, retry, nullptr, nullptr, nullptr);
+  auto p2 = s.claim_next("alpha", me);
+  ASSERT_TRUE(p2);
+  EXPECT_EQ(p2->id, p->id);
+  EXPECT_EQ(p2->attempt, 2);
+  AttemptOutcome bad;
+  bad.status = "failed";
+  bad.failure_class = "bad_input";
+  s.finish_attempt(*p2, me, bad, nullptr, nullptr, nullptr);
+  EXPECT_EQ(s.fail_runs_of_packing(p->id, "unreachable Z"), 2);
+  EXPECT_FALSE(s.claim_next("alpha", me));
+  auto c = s.counts("alpha");
+  EXPECT_EQ(c.failed, 2);
+  EXPECT_EQ(scalar(s.db(), "SELECT failures FROM task WHERE id='" + p->id + "'"), 2);
+}
+
+TEST(Export, CsvFieldsAreQuotedPerRfc4180) {
+  EXPECT_EQ(csv_field("plain"), "plain");
+  EXPECT_EQ(csv_field("a,b"), "\"a,b\"");
+  EXPECT_EQ(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+  EXPECT_EQ(csv_field("two\nlines"), "\"two\nlines\"");
+}
+
+TEST(Provenance, OwnerLivenessUsesPidStartTimeAndBootId) {
+  Owner me = current_owner();
+  EXPECT_TRUE(owner_alive(me));
+  Owner other_boot = me;
+  other_boot.boot_id = "00000000-0000-0000-0000-000000000000";
+  EXPECT_FALSE(owner_alive(other_boot));
+  Owner reused = me;
+  reused.start_ticks += 1;  // same pid, another process (pid reuse)
+  EXPECT_FALSE(owner_alive(reused));
+  EXPECT_FALSE(owner_alive(other_dead_owner()));
+}

@@ -1,0 +1,303 @@
+// Studies: the shipped files expand as documented; expansion rules (zip, exclude, replicates,
+// overrides) give the expected counts; bad studies fail with file, JSON Pointer and expectation.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <unistd.h>
+
+#include "sinter/campaign/study.hpp"
+
+using namespace sinter;
+using namespace sinter::campaign;
+using nlohmann::json;
+
+namespace {
+
+const std::string kStudies = std::string(SINTER_TEST_DIR) + "/../studies/";
+
+// A small valid study; tests patch it.
+json mini() {
+  return json::parse(R"({
+    "name": "t", "seed": 3,
+    "setups": {"a": {"n_particles": 100, "distribution": "mono", "density": 0.556},
+               "b": {"n_particles": 100, "distribution": "lognormal", "density": 0.6,
+                     "sigma_ln": 0.3}},
+    "axes": {"setup": ["a", "b"], "z0": [4, 6], "variant": ["variable_z", "constant_z8"]},
+    "base": {"stop": {"density": 0.8}}})");
+}
+
+Study load(const json& doc) { return load_study_text(doc.dump(2), "mini.json"); }
+
+std::string error_of(const std::string& text) {
+  try {
+    load_study_text(text, "mini.json");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+std::string error_of(const json& doc) { return error_of(doc.dump(2)); }
+
+std::set<std::string> run_ids(const Study& s) {
+  std::set<std::string> ids;
+  for (const auto& r : s.runs) ids.insert(r.id);
+  return ids;
+}
+
+}  // namespace
+
+TEST(Study, ShippedStudiesExpandToTheDocumentedCounts) {
+  struct Expect {
+    const char* file;
+    std::size_t runs, packings;
+  } cases[] = {{"ci-mini.json", 16, 8},
+               {"paper.json", 24, 12},
+               {"paper-small.json", 24, 12},
+               {"examples/step-size-convergence.json", 40, 8}};
+  for (const auto& c : cases) {
+    const Study s = load_study(kStudies + c.file);
+    EXPECT_EQ(s.runs.size(), c.runs) << c.file;
+    EXPECT_EQ(s.packings.size(), c.packings) << c.file;
+    EXPECT_EQ(run_ids(s).size(), c.runs) << c.file;
+    EXPECT_EQ(s.file_sha256.size(), 64u);
+    EXPECT_EQ(s.path, kStudies + c.file);
+  }
+}
+
+TEST(Study, PaperStudyResolvesThePaperSetups) {
+  const Study s = load_study(kStudies + "paper.json");
+  const long n[] = {49000, 33000, 56000, 38000};
+  const double rho[] = {0.556, 0.565, 0.630, 0.631};
+  for (const auto& r : s.runs) {
+    const int k = std::stoi(r.axes["setup"].get<std::string>()) - 1;
+    const PackingParams p = packing_params_from_json(r.packing.params, "x");
+    EXPECT_EQ(p.n_particles, n[k]);
+    EXPECT_EQ(p.density, rho[k]);
+    EXPECT_EQ(p.target_z, r.axes["z0"].get<double>());
+    EXPECT_EQ(p.median_radius_m, 75e-9);  // 75 nm / 1e9 is the nearest double to 75e-9
+    EXPECT_EQ(p.distribution, k % 2 ? SizeDistribution::lognormal : SizeDistribution::mono);
+    const SimulationParams q = simulation_params_from_json(r.params, "x");
+    EXPECT_EQ(q.model.variant == ModelVariant::constant_z8,
+              r.axes["variant"].get<std::string>() == "constant_z8");
+    EXPECT_EQ(q.stop.density, 0.90);
+    EXPECT_EQ(r.params["temperature"], json::parse(R"({"start_C": 1150, "segments":
+        [{"ramp_K_per_min": 25, "to_C": 1350}, {"hold_s": 0}]})"));
+  }
+}
+
+TEST(Study, VariantsOfOneSampleShareOnePacking) {
+  const Study s = load(mini());
+  ASSERT_EQ(s.runs.size(), 8u);
+  EXPECT_EQ(s.packings.size(), 4u);
+  // Axis order: setup outermost, variant innermost.
+  EXPECT_EQ(s.runs[0].packing.id, s.runs[1].packing.id);
+  EXPECT_NE(s.runs[0].id, s.runs[1].id);
+  EXPECT_NE(s.runs[0].packing.id, s.runs[2].packing.id);
+  EXPECT_EQ(s.axis_names, (std::vector<std::string>{"setup", "z0", "variant"}));
+}
+
+TEST(Study, IdsIgnoreKeyOrderWhitespaceAndNumberSpelling) {
+  const Study a = load(mini());
+  const std::string respelled = R"({"base":{"stop":{"density":0.80}},
+     "axes": {"setup": ["a", "b"], "z0": [4.0, 6e0], "variant": ["variable_z", "constant_z8"]},
+     "setups": {"b": {"sigma_ln": 0.30, "density": 0.6, "distribution": "lognormal",
+                      "n_particles": 1e2},
+                "a": {"density": 0.556, "n_particles": 100, "distribution": "mono"}},
+     "seed": 3, "name": "t"})";
+  const Study b = load_study_text(respelled, "other.json");
+  EXPECT_EQ(run_ids(a), run_ids(b));
+}
+
+TEST(Study, AddingAnAxisValueAddsExactlyTheNewRuns) {
+  const Study before = load(mini());
+  json more = mini();
+  more["axes"]["z0"].push_back(5);
+  const Study after = load(more);
+  EXPECT_EQ(after.runs.size(), 12u);
+  const auto old_ids = run_ids(before), new_ids = run_ids(after);
+  EXPECT_TRUE(std::includes(new_ids.begin(), new_ids.end(), old_ids.begin(), old_ids.end()));
+  // ... and so does a new generic axis whose first value is the default.
+  json axis = mini();
+  axis["axes"]["quasi_static.max_step_strain"] = {1e-3, 3e-4};
+  const auto axis_ids = run_ids(load(axis));
+  EXPECT_EQ(axis_ids.size(), 16u);
+  EXPECT_TRUE(std::includes(axis_ids.begin(), axis_ids.end(), old_ids.begin(), old_ids.end()));
+}
+
+TEST(Study, ZipExcludeReplicatesAndOverridesCount) {
+  json doc = mini();
+  doc["axes"]["quasi_static.max_step_strain"] = {1e-3, 3e-4, 1e-4};
+  doc["axes"]["quasi_static.max_dT_per_step_K"] = {2, 1, 0.5};
+  doc["zip"] = {{"quasi_static.max_step_strain", "quasi_static.max_dT_per_step_K"}};
+  EXPECT_EQ(load(doc).runs.size(), 2u * 2 * 2 * 3);  // zip: 3 pairs, not 9
+
+  doc["exclude"] = json::parse(R"([{"setup": "b", "z0": 4}])");
+  EXPECT_EQ(load(doc).runs.size(), 3u * 2 * 3);  // one of four (setup, z0) pairs gone
+
+  doc["replicates"] = 3;
+  const Study rep = load(doc);
+  EXPECT_EQ(rep.runs.size(), 3u * 3 * 2 * 3);
+  EXPECT_EQ(rep.packings.size(), 3u * 3);  // replicates are new samples
+  EXPECT_EQ(rep.axis_names.back(), "replicate");
+
+  doc["overrides"] = json::parse(
+      R"([{"when": {"setup": "a"}, "set": {"stop": {"time_s": 100}}},
+          {"when": {"setup": "a", "replicate": 1}, "set": {"stop": {"time_s": 200}}}])");
+  const Study ov = load(doc);
+  ASSERT_EQ(ov.runs.size(), rep.runs.size());
+  std::map<double, int> times;
+  for (const auto& r : ov.runs) ++times[r.params["stop"]["time_s"].get<double>()];
+  EXPECT_EQ(times[0], 1 * 3 * 2 * 3);      // setup b, z0 6 only
+  EXPECT_EQ(times[100], 2 * 2 * 2 * 3);    // setup a, replicates 0 and 2
+  EXPECT_EQ(times[200], 2 * 1 * 2 * 3);    // later overrides win
+}
+
+TEST(Study, PlanTableHasARowPerRunAndAColumnPerAxis) {
+  const Study s = load(mini());
+  const std::string table = format_plan_table(s);
+  std::vector<std::string> lines;
+  std::stringstream ss(table);
+  for (std::string l; std::getline(ss, l);) lines.push_back(l);
+  ASSERT_EQ(lines.size(), 1 + s.runs.size() + 1);  // header, rows, summary
+  for (const char* col : {"setup", "z0", "variant", "run", "packing"})
+    EXPECT_NE(lines[0].find(col), std::string::npos);
+  EXPECT_NE(lines[1].find(short_id(s.runs[0].id)), std::string::npos);
+  EXPECT_NE(lines[1].find(short_id(s.runs[0].packing.id)), std::string::npos);
+  EXPECT_NE(lines[2].find("constant_z8"), std::string::npos);
+  EXPECT_EQ(lines.back(), "8 runs on 4 packings (study t)");
+}
+
+TEST(StudyErrors, MalformedJsonGivesFileLineAndColumn) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("sinter-test-study-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "broken.json").string();
+  std::ofstream(path) << "{\n  \"name\": \"t\",\n  \"axes\": {\"z0\": [4,]}\n}\n";
+  std::string msg;
+  try {
+    load_study(path);
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  std::filesystem::remove_all(dir);
+  EXPECT_NE(msg.find(path + ": malformed JSON"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("line 3, column 22"), std::string::npos) << msg;
+}
+
+TEST(StudyErrors, EachClassOfBadInputNamesFileAndPointer) {
+  struct Case {
+    const char* what;
+    json doc;
+    std::vector<std::string> parts;
+  };
+  auto patched = [](auto&& f) {
+    json d = mini();
+    f(d);
+    return d;
+  };
+  const std::vector<Case> cases = {
+      {"unknown key at depth", patched([](json& d) { d["base"]["quasi_static"]["cg_tol"] = 1; }),
+       {"mini.json: /base/quasi_static/cg_tol: expected", "cg_tol"}},
+      {"unknown top-level key", patched([](json& d) { d["axis"] = json::object(); }),
+       {"mini.json: ", "axis"}},
+      {"wrong type", patched([](json& d) { d["base"]["stop"]["density"] = "0.8"; }),
+       {"mini.json: /base/stop/density: expected", "got the string \"0.8\""}},
+      {"out of range", patched([](json& d) { d["base"]["material"]["dihedral_psi_deg"] = 120; }),
+       {"mini.json: /base/material/dihedral_psi_deg: expected", "got the number 120"}},
+      {"impossible z0", patched([](json& d) { d["axes"]["z0"] = {4, -1}; }),
+       {"mini.json: /axes/z0/1: expected", "got the number -1"}},
+      {"z0 above 12", patched([](json& d) { d["axes"]["z0"] = {13}; }),
+       {"mini.json: /axes/z0/0: expected", "got the number 13"}},
+      {"setup density", patched([](json& d) { d["setups"]["a"]["density"] = 0.8; }),
+       {"mini.json: /setups/a/density: expected", "got the number 0.8"}},
+      {"sigma for mono", patched([](json& d) { d["setups"]["a"]["sigma_ln"] = 0.3; }),
+       {"mini.json: /setups/a/sigma_ln: expected no sigma_ln for a mono-sized setup"}},
+      {"bad zip", patched([](json& d) {
+         d["axes"]["quasi_static.max_step_strain"] = {1e-3, 3e-4};
+         d["zip"] = {{"z0", "quasi_static.max_step_strain", "variant"}};
+         d["axes"]["z0"] = {4, 5, 6};
+       }),
+       {"mini.json: /zip/0: expected axes of one length", "z0 has 3 values",
+        "\"quasi_static.max_step_strain\" with 2"}},
+      {"zip of unknown axis", patched([](json& d) { d["zip"] = {{"z0", "zz"}}; }),
+       {"mini.json: /zip/0/1: expected the name of an axis (setup, z0, variant)", "\"zz\""}},
+      {"exclusion of unknown axis", patched([](json& d) { d["exclude"] = {{{"Z0", 4}}}; }),
+       {"mini.json: /exclude/0/Z0: expected the name of an axis"}},
+      {"exclusion of unknown value", patched([](json& d) { d["exclude"] = {{{"z0", 5}}}; }),
+       {"mini.json: /exclude/0/z0: expected one of the values of axis z0 (4, 6)",
+        "got the number 5"}},
+      {"override of unknown value",
+       patched([](json& d) {
+         d["overrides"] = {{{"when", {{"setup", "c"}}}, {"set", json::object()}}};
+       }),
+       {"mini.json: /overrides/0/when/setup: expected one of the values of axis setup"}},
+      {"override sets a bad value",
+       patched([](json& d) {
+         d["overrides"] = {{{"when", {{"setup", "a"}}}, {"set", {{"threads", -2}}}}};
+       }),
+       {"mini.json: /overrides/0/set/threads: expected"}},
+      {"duplicate axis values", patched([](json& d) { d["axes"]["z0"] = {4, 6, 4.0}; }),
+       {"mini.json: /axes/z0/2: expected each value once"}},
+      {"unknown setup", patched([](json& d) { d["axes"]["setup"] = {"a", "c"}; }),
+       {"mini.json: /axes/setup/1: expected the name of a setup (\"a\", \"b\")"}},
+      {"unknown axis path", patched([](json& d) { d["axes"]["quasi_static.step"] = {1}; }),
+       {"mini.json: /axes/quasi_static.step: expected an axis", "no parameter \"step\""}},
+      {"bad generic axis value",
+       patched([](json& d) { d["axes"]["quasi_static.max_step_strain"] = {1e-3, 0.5}; }),
+       {"mini.json: /axes/quasi_static.max_step_strain/1: expected a number in (0, 0.1]"}},
+      {"threads axis", patched([](json& d) { d["axes"]["threads"] = {1, 2}; }),
+       {"mini.json: /axes/threads: expected an axis that changes what a run computes"}},
+      {"empty expansion", patched([](json& d) { d["exclude"] = {{{"z0", 4}}, {{"z0", 6}}}; }),
+       {"mini.json: /exclude: expected a study with at least one run"}},
+      {"overrides collapse an axis",
+       patched([](json& d) {
+         d["axes"]["quasi_static.integrator"] = {"euler", "heun"};
+         d["overrides"] = {{{"when", {{"setup", "a"}}},
+                            {"set", {{"quasi_static", {{"integrator", "euler"}}}}}}};
+       }),
+       {"mini.json: /axes: expected runs with distinct parameters"}},
+      {"stop below green density", patched([](json& d) { d["base"]["stop"]["density"] = 0.58; }),
+       {"mini.json: run {\"setup\":\"b\",\"variant\":\"variable_z\",\"z0\":4}: /stop/density",
+        "green density 0.6 of setup b"}},
+      {"schema: missing z0 axis", patched([](json& d) { d["axes"].erase("z0"); }),
+       {"mini.json: /axes: expected what study.schema.json allows", "z0"}},
+      {"schema: bad name", patched([](json& d) { d["name"] = "a b"; }),
+       {"mini.json: /name: expected what study.schema.json allows"}},
+  };
+  for (const auto& c : cases) {
+    const std::string msg = error_of(c.doc);
+    ASSERT_FALSE(msg.empty()) << c.what;
+    for (const auto& part : c.parts)
+      EXPECT_NE(msg.find(part), std::string::npos) << c.what << "\n -> " << msg;
+  }
+}
+
+TEST(StudyErrors, DuplicateKeysAreRejectedWithTheirPointer) {
+  const std::string text = R"({"name": "t", "setups": {"a": {"n_particles": 10, "density": 0.5}},
+    "axes": {"z0": [4], "z0": [6]}})";
+  const std::string msg = error_of(text);
+  EXPECT_NE(msg.find("mini.json: /axes/z0: expected each key once in an object"),
+            std::string::npos)
+      << msg;
+}
+
+TEST(StudyErrors, SchemaDirectoryCanBeOverriddenAndMustExist) {
+  ::setenv("SINTER_SCHEMA_DIR", "/nonexistent-sinter-schemas", 1);
+  const std::string msg = error_of(mini());
+  ::unsetenv("SINTER_SCHEMA_DIR");
+  EXPECT_NE(msg.find("/nonexistent-sinter-schemas/study.schema.json"), std::string::npos) << msg;
+  EXPECT_EQ(error_of(mini()), "");
+}
+
+TEST(StudyErrors, MissingFileIsNamed) {
+  try {
+    load_study("/nonexistent/x.json");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/x.json"), std::string::npos);
+  }
+}
