@@ -276,6 +276,7 @@ struct Simulation::Impl {
     s.contacts_lost = lost_since_sample;
     s.solver_iterations = last_solve.iterations;
     s.solver_residual = last_solve.residual;
+    s.background_drag_N_s_m = sys.drag;
     s.out_of_range_fraction = law_evaluations ? double(out_of_range_evaluations) / law_evaluations : 0;
     s.wall_s = wall_now();
     for (int zi : z) ++s.z_histogram[std::min(zi, kZHistogramBins - 1)];

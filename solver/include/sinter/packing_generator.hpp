@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "sinter/configuration.hpp"
 
@@ -26,6 +27,20 @@ struct PackingParams {
   double density_tolerance = 0.002;     // acceptance: |achieved - requested|
   double z_tolerance = 0.05;            // acceptance: |mean Z - target|
   double max_overlap_fraction = 0.005;  // acceptance: largest overlap / smaller radius
+
+  // Protocol knobs (lengths in units of the median radius; forces in units of the repulsion
+  // stiffness times the median radius). Defaults are what the twelve paper samples were made with.
+  double growth_envelope = 0.02;        // step 2 grows radii to (1 + this) where not jammed, so
+                                        // that gaps start wide and Z starts low
+  double attraction_range = 0.25;       // step 3: attraction acts while r_ij < (1 + this)(r_i + r_j)
+  double attraction_force = 1e-3;       // step 3: attraction magnitude
+  double step3_dt = 0.2;                // step 3 damped dynamics: time step (mass 1, stiffness 1)
+  double step3_damping = 0.02;          // step 3: global viscous damping rate
+  long mc_sweeps_per_increment = 20;    // step 2: random-move sweeps after each increment once
+                                        // the growth starts to jam (0: none)
+  long max_mc_sweeps = 20000;           // step 2: budget of those sweeps
+  double min_growth_increment = 1e-4;   // step 2: stop growing when increments fall below this
+  long max_iterations = 400000;         // step 3 budget before giving up (UnreachablePacking)
 };
 
 struct PackingProgress {
@@ -41,6 +56,12 @@ struct UnreachablePacking : InputError {
   double closest_z;
   UnreachablePacking(const std::string& what, double z) : InputError(what), closest_z(z) {}
 };
+
+// The N radii (metres) the generator uses for these parameters and seed, in draw order.
+std::vector<double> draw_radii_m(const PackingParams& params);
+
+// Throws InputError naming the parameter when `params` is out of range.
+void validate_packing_params(const PackingParams& params);
 
 Configuration generate_packing(const PackingParams& params,
                                const std::function<void(const PackingProgress&)>& progress = {});

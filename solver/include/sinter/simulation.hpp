@@ -25,6 +25,7 @@ struct Sample {
   int solver_iterations = 0;       // CG iterations of the last step
   double solver_residual = 0;      // relative residual of the last step
   double inertia_ratio = 0;        // explicit scheme only
+  double background_drag_N_s_m = 0;  // zeta of the last solve (MODEL.md section 7)
   double out_of_range_fraction = 0;  // cumulative fraction of law evaluations outside the tables
   double wall_s = 0;               // since the run started (restores add up)
   std::array<int, kZHistogramBins> z_histogram{};

@@ -1,0 +1,771 @@
+// Green-packing generator (MODEL.md section 8). Internally lengths are in units of the median
+// radius R0, the repulsion stiffness and the particle mass are 1; the result is scaled to metres.
+//
+// Determinism: random numbers come from std::mt19937_64 (its sequence is fixed by the standard)
+// through explicitly written distributions; forces use a full neighbour list (each particle sums
+// its own pairs in a fixed order) and global sums are taken over fixed blocks, so a given seed
+// gives bit-identical packings for any thread count.
+#include "sinter/packing_generator.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <sstream>
+
+#include "sinter/cell_list.hpp"
+
+namespace sinter {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+class Rng {
+ public:
+  explicit Rng(std::uint64_t seed) : g_(seed) {}
+  double uniform() { return static_cast<double>(g_() >> 11) * 0x1.0p-53; }  // [0, 1)
+  // Marsaglia's polar method: written out because std::normal_distribution differs between
+  // standard libraries.
+  double normal() {
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    double u, v, s;
+    do {
+      u = 2 * uniform() - 1;
+      v = 2 * uniform() - 1;
+      s = u * u + v * v;
+    } while (s >= 1 || s == 0);
+    const double m = std::sqrt(-2 * std::log(s) / s);
+    spare_ = v * m;
+    has_spare_ = true;
+    return u * m;
+  }
+
+ private:
+  std::mt19937_64 g_;
+  double spare_ = 0;
+  bool has_spare_ = false;
+};
+
+// Particle state in reduced units; x, v, f interleaved xyz.
+struct System {
+  int n = 0;
+  double L = 0;
+  std::vector<double> x, v, f, r;
+  double rmax() const { return *std::max_element(r.begin(), r.end()); }
+};
+
+constexpr int kBlock = 1024;  // fixed summation blocks: sums independent of the thread count
+
+template <class Term>
+double det_sum(int n, int threads, Term&& term) {
+  const int nb = (n + kBlock - 1) / kBlock;
+  std::vector<double> part(nb);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int b = 0; b < nb; ++b) {
+    double s = 0;
+    const int e = std::min(n, (b + 1) * kBlock);
+    for (int i = b * kBlock; i < e; ++i) s += term(i);
+    part[b] = s;
+  }
+  double s = 0;
+  for (double p : part) s += p;
+  return s;
+}
+
+// Full Verlet list: every pair closer than factor (r_i + r_j) + skin, stored for both particles,
+// with the periodic image fixed at build time (positions are wrapped then).
+struct NeighborList {
+  std::vector<int> start, nbr;
+  std::vector<std::int8_t> shift;  // 3 per entry, in box lengths
+  std::vector<double> xref;
+  double factor = -1, skin = 0;
+  long builds = 0;
+
+  void build(System& s, double factor_in, double skin_in) {
+    factor = factor_in;
+    skin = skin_in;
+    ++builds;
+    for (auto& xi : s.x) xi -= s.L * std::floor(xi / s.L);
+    xref = s.x;
+    const double rmax = s.rmax();
+    const double cut = factor * 2 * rmax + skin;
+    std::vector<int> pi, pj;
+    std::vector<std::int8_t> ps;
+    auto consider = [&](int i, int j, const double* d) {
+      const double c = factor * (s.r[i] + s.r[j]) + skin;
+      if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= c * c) return;
+      pi.push_back(i);
+      pj.push_back(j);
+      for (int k = 0; k < 3; ++k) {
+        const double raw = s.x[3 * j + k] - s.x[3 * i + k];
+        ps.push_back(static_cast<std::int8_t>(std::lround((d[k] - raw) / s.L)));
+      }
+    };
+    std::vector<Vec3> pos(s.n);
+    for (int i = 0; i < s.n; ++i) pos[i] = Vec3(s.x[3 * i], s.x[3 * i + 1], s.x[3 * i + 2]);
+    CellList cells;
+    cells.build(pos, s.L, cut);
+    cells.for_each_pair(pos, [&](int i, int j, const Vec3& d) {
+      const double dd[3] = {d[0], d[1], d[2]};
+      consider(i, j, dd);
+    });
+    start.assign(s.n + 1, 0);
+    for (std::size_t e = 0; e < pi.size(); ++e) {
+      ++start[pi[e] + 1];
+      ++start[pj[e] + 1];
+    }
+    for (int i = 0; i < s.n; ++i) start[i + 1] += start[i];
+    nbr.resize(start[s.n]);
+    shift.resize(3 * start[s.n]);
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (std::size_t e = 0; e < pi.size(); ++e) {
+      const int i = pi[e], j = pj[e];
+      int a = fill[i]++;
+      nbr[a] = j;
+      for (int k = 0; k < 3; ++k) shift[3 * a + k] = ps[3 * e + k];
+      a = fill[j]++;
+      nbr[a] = i;
+      for (int k = 0; k < 3; ++k) shift[3 * a + k] = static_cast<std::int8_t>(-ps[3 * e + k]);
+    }
+  }
+
+  // Rebuild when the needed cutoff factor grew or some particle moved more than skin/2.
+  void ensure(System& s, double factor_needed, double skin_in, int threads) {
+    if (factor_needed <= factor && !xref.empty()) {
+      double m2 = 0;
+#pragma omp parallel for num_threads(threads) reduction(max : m2) schedule(static)
+      for (int i = 0; i < s.n; ++i) {
+        double d2 = 0;
+        for (int k = 0; k < 3; ++k) d2 += (s.x[3 * i + k] - xref[3 * i + k]) * (s.x[3 * i + k] - xref[3 * i + k]);
+        m2 = std::max(m2, d2);
+      }
+      // Valid while the cutoff margin left by a larger factor plus the skin covers the motion.
+      const double margin = skin + (factor - factor_needed) * 2 * *std::min_element(s.r.begin(), s.r.end());
+      if (4 * m2 < margin * margin) return;
+    }
+    build(s, factor_needed, skin_in);
+  }
+};
+
+// Result of one force evaluation.
+struct ForceSum {
+  double max_overlap = 0;  // largest overlap / smaller (scaled) radius
+  long contacts2 = 0;      // twice the number of eta-contacts
+};
+
+enum class Kernel {
+  growth,   // repulsion of spheres of radius scale * r (step 2)
+  attract,  // attraction within the range plus repulsion and a contact dashpot (step 3)
+  repel     // repulsion of the true spheres only (overlap removal)
+};
+
+struct KernelParams {
+  Kernel kind = Kernel::repel;
+  double scale = 1;       // growth: current radius scale
+  double range = 0.5;     // attract: extra range
+  double attraction = 0;  // attract: force magnitude
+  double dashpot = 0;     // attract: normal damping of overlapping pairs
+  double eta = 1.008;
+};
+
+template <Kernel K>
+ForceSum compute_forces_k(System& s, const NeighborList& nl, const KernelParams& kp, int threads) {
+  double maxov = 0;
+  long c2 = 0;
+  const double L = s.L, scale = kp.scale, eta2 = kp.eta * kp.eta, attraction = kp.attraction,
+               dashpot = kp.dashpot;
+  const double cut_f = K == Kernel::attract ? 1 + kp.range : (K == Kernel::growth ? kp.scale : 1.0);
+  const double cut_f2 = cut_f * cut_f;
+  const double* x = s.x.data();
+  const double* v = s.v.data();
+  const double* rad = s.r.data();
+  double* f = s.f.data();
+  const int* nbr = nl.nbr.data();
+  const std::int8_t* sh = nl.shift.data();
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(max : maxov) reduction(+ : c2)
+  for (int i = 0; i < s.n; ++i) {
+    double fx = 0, fy = 0, fz = 0;
+    long zi = 0;
+    const double xi = x[3 * i], yi = x[3 * i + 1], zpos = x[3 * i + 2], ri = rad[i];
+    for (int e = nl.start[i]; e < nl.start[i + 1]; ++e) {
+      const int j = nbr[e];
+      const double dx = x[3 * j] - xi + L * sh[3 * e];
+      const double dy = x[3 * j + 1] - yi + L * sh[3 * e + 1];
+      const double dz = x[3 * j + 2] - zpos + L * sh[3 * e + 2];
+      const double r2 = dx * dx + dy * dy + dz * dz;
+      const double rsum = ri + rad[j];
+      const double rs2 = rsum * rsum;
+      if constexpr (K != Kernel::growth) zi += r2 < eta2 * rs2;
+      if (r2 >= cut_f2 * rs2) continue;
+      const double r = std::sqrt(r2);
+      const double c = K == Kernel::growth ? scale * rsum : rsum;  // contact distance
+      const double ov = std::max(0.0, c - r);
+      double fmag = (K == Kernel::attract ? attraction : 0.0) - ov;  // along d: positive attracts
+      if constexpr (K == Kernel::attract) {
+        if (ov > 0) {
+          // contact dashpot on the normal relative velocity (positive when separating)
+          const double vn = (v[3 * j] - v[3 * i]) * dx + (v[3 * j + 1] - v[3 * i + 1]) * dy +
+                            (v[3 * j + 2] - v[3 * i + 2]) * dz;
+          fmag += dashpot * vn / r;
+        }
+      }
+      maxov = std::max(maxov, ov / std::min(ri, rad[j]));
+      const double w = fmag / r;
+      fx += w * dx;
+      fy += w * dy;
+      fz += w * dz;
+    }
+    f[3 * i] = fx;
+    f[3 * i + 1] = fy;
+    f[3 * i + 2] = fz;
+    c2 += zi;
+  }
+  ForceSum out;
+  out.max_overlap = K == Kernel::growth ? maxov / scale : maxov;
+  out.contacts2 = c2;
+  return out;
+}
+
+ForceSum compute_forces(System& s, const NeighborList& nl, const KernelParams& kp, int threads) {
+  switch (kp.kind) {
+    case Kernel::growth: return compute_forces_k<Kernel::growth>(s, nl, kp, threads);
+    case Kernel::attract: return compute_forces_k<Kernel::attract>(s, nl, kp, threads);
+    case Kernel::repel: return compute_forces_k<Kernel::repel>(s, nl, kp, threads);
+  }
+  return {};
+}
+
+double list_factor(const KernelParams& kp) {
+  switch (kp.kind) {
+    case Kernel::growth: return kp.scale;
+    case Kernel::attract: return std::max(1 + kp.range, kp.eta);
+    case Kernel::repel: return kp.eta;
+  }
+  return 1;
+}
+
+constexpr double kSkin = 0.3;
+
+struct RelaxResult {
+  bool converged = false;
+  long iterations = 0;
+  ForceSum last;
+};
+
+// FIRE minimisation (Bitzek et al. 2006) of the purely repulsive kernels until the largest
+// overlap fraction is below `tol`.
+RelaxResult fire_relax(System& s, NeighborList& nl, const KernelParams& kp, double tol, long max_iter,
+                       int threads) {
+  const double dt0 = 0.05, dt_max = 0.3, f_inc = 1.1, f_dec = 0.5, alpha0 = 0.1, f_alpha = 0.99;
+  const int n_min = 5;
+  double dt = dt0, alpha = alpha0;
+  int n_pos = 0;
+  std::fill(s.v.begin(), s.v.end(), 0.0);
+  RelaxResult res;
+  const int n3 = 3 * s.n;
+  for (long it = 0; it < max_iter; ++it) {
+    nl.ensure(s, list_factor(kp), kSkin, threads);
+    res.last = compute_forces(s, nl, kp, threads);
+    res.iterations = it + 1;
+    if (res.last.max_overlap < tol) {
+      res.converged = true;
+      return res;
+    }
+    const double P = det_sum(n3, threads, [&](int k) { return s.f[k] * s.v[k]; });
+    const double vv = det_sum(n3, threads, [&](int k) { return s.v[k] * s.v[k]; });
+    const double ff = det_sum(n3, threads, [&](int k) { return s.f[k] * s.f[k]; });
+    if (P > 0) {
+      if (++n_pos > n_min) {
+        dt = std::min(dt * f_inc, dt_max);
+        alpha *= f_alpha;
+      }
+    } else {
+      n_pos = 0;
+      dt *= f_dec;
+      alpha = alpha0;
+#pragma omp parallel for num_threads(threads) schedule(static)
+      for (int k = 0; k < n3; ++k) {
+        s.x[k] -= 0.5 * dt * s.v[k];
+        s.v[k] = 0;
+      }
+    }
+    const double mix = ff > 0 ? alpha * std::sqrt(vv / ff) : 0;
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int k = 0; k < n3; ++k) {
+      double vk = s.v[k] + dt * s.f[k];
+      vk = (1 - alpha) * vk + mix * s.f[k];
+      s.v[k] = vk;
+      s.x[k] += dt * vk;
+    }
+  }
+  return res;
+}
+
+// Random-move (Monte Carlo) shaking of spheres of radius scale * r: a move is accepted when it
+// brings the particle closer than scale (r_i + r_j) to no neighbour it was not already that close
+// to, and makes no existing overlap worse. Used where the soft growth starts to jam: like thermal
+// motion in a compression it spreads the gaps, which lets the growth go on and lowers Z.
+void mc_shake(System& s, NeighborList& nl, double scale, long sweeps, Rng& rng, double& step) {
+  for (long sweep = 0; sweep < sweeps; ++sweep) {
+    nl.ensure(s, scale, kSkin, 1);
+    long accepted = 0;
+    for (int i = 0; i < s.n; ++i) {
+      double d[3];
+      for (double& dk : d) dk = step * (2 * rng.uniform() - 1);
+      bool ok = true;
+      for (int e = nl.start[i]; e < nl.start[i + 1] && ok; ++e) {
+        const int j = nl.nbr[e];
+        double r2new = 0, r2old = 0;
+        for (int k = 0; k < 3; ++k) {
+          const double dd = s.x[3 * j + k] - s.x[3 * i + k] + s.L * nl.shift[3 * e + k];
+          r2old += dd * dd;
+          r2new += (dd - d[k]) * (dd - d[k]);
+        }
+        const double c = scale * (s.r[i] + s.r[j]);
+        ok = r2new >= c * c || r2new >= r2old;
+      }
+      if (!ok) continue;
+      ++accepted;
+      for (int k = 0; k < 3; ++k) s.x[3 * i + k] += d[k];
+    }
+    const double acc = static_cast<double>(accepted) / s.n;
+    step = std::clamp(step * (acc > 0.3 ? 1.1 : 0.9), 1e-5, 0.1);
+  }
+}
+
+// Step 1: random sequential placement of spheres of half radius, largest first.
+void place_half_radii(System& s, Rng& rng) {
+  const double cell = s.rmax();  // >= sum of two half radii
+  const int nc = std::max(1, static_cast<int>(std::floor(s.L / cell)));
+  const double h = s.L / nc;
+  std::vector<std::vector<int>> grid(static_cast<std::size_t>(nc) * nc * nc);
+  std::vector<int> order(s.n);
+  for (int i = 0; i < s.n; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return s.r[a] > s.r[b]; });
+  const long max_attempts = 1000000;
+  for (int i : order) {
+    bool placed = false;
+    for (long attempt = 0; attempt < max_attempts && !placed; ++attempt) {
+      double p[3];
+      int c[3];
+      for (int k = 0; k < 3; ++k) {
+        p[k] = rng.uniform() * s.L;
+        c[k] = std::min(nc - 1, static_cast<int>(p[k] / h));
+      }
+      bool ok = true;
+      int seen[27], nseen = 0;
+      for (int dx = -1; dx <= 1 && ok; ++dx)
+        for (int dy = -1; dy <= 1 && ok; ++dy)
+          for (int dz = -1; dz <= 1 && ok; ++dz) {
+            const int cc = (((c[0] + dx + nc) % nc) * nc + (c[1] + dy + nc) % nc) * nc + (c[2] + dz + nc) % nc;
+            bool dup = false;
+            for (int q = 0; q < nseen; ++q) dup |= seen[q] == cc;
+            if (dup) continue;
+            seen[nseen++] = cc;
+            for (int j : grid[cc]) {
+              double d2 = 0;
+              for (int k = 0; k < 3; ++k) {
+                double d = s.x[3 * j + k] - p[k];
+                d -= s.L * std::nearbyint(d / s.L);
+                d2 += d * d;
+              }
+              const double c2 = 0.5 * (s.r[i] + s.r[j]);
+              if (d2 < c2 * c2) {
+                ok = false;
+                break;
+              }
+            }
+          }
+      if (!ok) continue;
+      for (int k = 0; k < 3; ++k) s.x[3 * i + k] = p[k];
+      grid[(c[0] * nc + c[1]) * nc + c[2]].push_back(i);
+      placed = true;
+    }
+    if (!placed) throw UnreachablePacking("packing generator: random placement at half radii failed", 0);
+  }
+}
+
+// Reorders particles by cell (memory locality for the force loops).
+void spatial_sort(System& s) {
+  std::vector<Vec3> pos(s.n);
+  for (int i = 0; i < s.n; ++i) pos[i] = Vec3(s.x[3 * i], s.x[3 * i + 1], s.x[3 * i + 2]);
+  CellList cells;
+  cells.build(pos, s.L, std::min(0.5 * s.L, 2 * s.rmax()));
+  const auto& order = cells.cell_particles();
+  System t = s;
+  for (int a = 0; a < s.n; ++a) {
+    const int i = order[a];
+    t.r[a] = s.r[i];
+    for (int k = 0; k < 3; ++k) t.x[3 * a + k] = s.x[3 * i + k];
+  }
+  s = std::move(t);
+}
+
+std::string fmt_double(double v) {
+  std::ostringstream o;
+  o.precision(10);
+  o << v;
+  return o.str();
+}
+
+Configuration to_configuration(const System& s, double R0) {
+  Configuration c;
+  c.box_m = s.L * R0;
+  c.position_m.resize(s.n);
+  c.radius_m.resize(s.n);
+  for (int i = 0; i < s.n; ++i) {
+    Vec3 p(s.x[3 * i], s.x[3 * i + 1], s.x[3 * i + 2]);
+    for (int k = 0; k < 3; ++k) p[k] -= s.L * std::floor(p[k] / s.L);
+    c.position_m[i] = p * R0;
+    for (int k = 0; k < 3; ++k)
+      if (!(c.position_m[i][k] < c.box_m)) c.position_m[i][k] = 0;  // rounding at the upper edge
+    c.radius_m[i] = s.r[i] * R0;
+  }
+  return c;
+}
+
+double mean_z_of(const ForceSum& fs, int n) { return static_cast<double>(fs.contacts2) / n; }
+
+}  // namespace
+
+void validate_packing_params(const PackingParams& p) {
+  auto bad = [](const std::string& what) { throw InputError("packing parameters: " + what); };
+  if (p.n_particles < 2) bad("n_particles must be at least 2");
+  if (p.n_particles > 100000000) bad("n_particles above 1e8 is not supported");
+  if (!(p.density > 0 && p.density < 0.74)) bad("density must be in (0, 0.74)");
+  if (!(p.target_z >= 0 && p.target_z <= 12)) bad("target_z must be in [0, 12]");
+  if (!(p.median_radius_m > 0 && std::isfinite(p.median_radius_m))) bad("median_radius_m must be positive");
+  if (p.distribution == SizeDistribution::lognormal) {
+    if (!(p.sigma_ln > 0 && p.sigma_ln < 2)) bad("sigma_ln must be in (0, 2)");
+    if (!(p.truncation_sigma > 0 && p.truncation_sigma <= 10)) bad("truncation_sigma must be in (0, 10]");
+  }
+  if (!(p.contact_eta >= 1 && p.contact_eta < 1.5)) bad("contact_eta must be in [1, 1.5)");
+  if (p.threads < 1) bad("threads must be at least 1");
+  if (!(p.density_tolerance > 0) || !(p.z_tolerance > 0) || !(p.max_overlap_fraction > 0))
+    bad("tolerances must be positive");
+  if (!(p.growth_envelope >= 0 && p.growth_envelope < 0.5)) bad("growth_envelope must be in [0, 0.5)");
+  if (!(p.attraction_range >= p.contact_eta - 1 && p.attraction_range <= 2))
+    bad("attraction_range must be in [contact_eta - 1, 2]");
+  if (!(p.attraction_force > 0 && p.attraction_force < 0.1)) bad("attraction_force must be in (0, 0.1)");
+  if (p.max_iterations < 1) bad("max_iterations must be positive");
+}
+
+std::vector<double> draw_radii_m(const PackingParams& p) {
+  validate_packing_params(p);
+  std::vector<double> r(static_cast<std::size_t>(p.n_particles), p.median_radius_m);
+  if (p.distribution == SizeDistribution::mono) return r;
+  Rng rng(p.seed);
+  for (auto& ri : r) {
+    double z;
+    do z = rng.normal();
+    while (std::abs(z) > p.truncation_sigma);
+    ri = p.median_radius_m * std::exp(p.sigma_ln * z);
+  }
+  return r;
+}
+
+CoordinationStats coordination_stats(const Configuration& c, double eta) {
+  CoordinationStats st;
+  const int n = static_cast<int>(c.size());
+  std::vector<int> z(n, 0);
+  if (n == 0) return st;
+  const double rmax = *std::max_element(c.radius_m.begin(), c.radius_m.end());
+  auto visit = [&](int i, int j, const Vec3& d) {
+    const double rs = c.radius_m[i] + c.radius_m[j];
+    const double r = d.norm();
+    if (r < eta * rs) {
+      ++z[i];
+      ++z[j];
+    }
+    if (r < rs) st.max_overlap_fraction = std::max(st.max_overlap_fraction, (rs - r) / std::min(c.radius_m[i], c.radius_m[j]));
+  };
+  const double cut = std::max(eta, 1.0) * 2 * rmax;
+  if (cut <= 0.5 * c.box_m) {
+    CellList cells;
+    cells.build(c.position_m, c.box_m, cut);
+    cells.for_each_pair(c.position_m, visit);
+  } else {  // tiny boxes: all pairs, nearest image
+    for (int i = 0; i < n; ++i)
+      for (int j = i + 1; j < n; ++j) visit(i, j, minimum_image(c.position_m[j] - c.position_m[i], c.box_m));
+  }
+  long total = 0;
+  int zmax = 0;
+  for (int v : z) {
+    total += v;
+    zmax = std::max(zmax, v);
+  }
+  st.histogram.assign(zmax + 1, 0);
+  for (int v : z) ++st.histogram[v];
+  st.mean_z = static_cast<double>(total) / n;
+  return st;
+}
+
+Configuration generate_packing(const PackingParams& p, const std::function<void(const PackingProgress&)>& progress) {
+  validate_packing_params(p);
+  const auto t_start = Clock::now();
+  const int threads = p.threads;
+  const double R0 = p.median_radius_m;
+  const double tol_overlap = 0.2 * p.max_overlap_fraction;  // what overlap removal aims at
+  auto report = [&](int stage, long it, double z, double ov) {
+    if (progress) progress(PackingProgress{stage, it, z, ov});
+  };
+
+  System s;
+  s.n = static_cast<int>(p.n_particles);
+  s.r = draw_radii_m(p);
+  for (auto& ri : s.r) ri /= R0;
+  double vol = 0;
+  for (double ri : s.r) vol += 4.0 / 3.0 * kPi * ri * ri * ri;
+  s.L = std::cbrt(vol / p.density);
+  s.x.assign(3 * s.n, 0);
+  s.v.assign(3 * s.n, 0);
+  s.f.assign(3 * s.n, 0);
+  const double list_reach = (1 + std::max(p.attraction_range, p.growth_envelope)) * 2 * s.rmax() + kSkin;
+  if (list_reach > 0.5 * s.L)
+    throw InputError("packing parameters: too few particles (" + std::to_string(s.n) +
+                     ") for the interaction range: the box must exceed twice " + fmt_double(list_reach) +
+                     " median radii; use more particles");
+
+  // Step 1: random sequential placement at half radii.
+  Rng rng(p.seed ^ 0x9E3779B97F4A7C15ULL);
+  report(1, 0, 0, 0);
+  place_half_radii(s, rng);
+  spatial_sort(s);
+  const double t1 = seconds_since(t_start);
+
+  // Step 2: grow the radius scale from 1/2 to 1 + envelope in increments, relaxing after each.
+  NeighborList nl;
+  KernelParams grow;
+  grow.kind = Kernel::growth;
+  grow.eta = p.contact_eta;
+  const double scale_target = 1 + p.growth_envelope;
+  double scale = 0.5, g = 0.02;
+  long grow_iters = 0, mc_sweeps = 0;
+  bool shaking = false;  // switched on at the first sign of jamming
+  double mc_step = 0.02;
+  System saved = s;
+  while (scale < scale_target) {
+    const double next = std::min(scale_target, scale * (1 + g));
+    grow.scale = next;
+    RelaxResult rr = fire_relax(s, nl, grow, 1e-3, shaking ? 2000 : 5000, threads);
+    grow_iters += rr.iterations;
+    report(2, grow_iters, 0, rr.last.max_overlap);
+    if (rr.converged) {
+      scale = next;
+      if (shaking) {
+        mc_shake(s, nl, scale, p.mc_sweeps_per_increment, rng, mc_step);
+        mc_sweeps += p.mc_sweeps_per_increment;
+      }
+      saved = s;
+      continue;
+    }
+    s = saved;  // jammed at this increment: shake and retry smaller; stop when increments are tiny
+    nl.xref.clear();
+    g *= 0.5;
+    shaking = p.mc_sweeps_per_increment > 0;
+    if (g < p.min_growth_increment || mc_sweeps > p.max_mc_sweeps) break;
+  }
+  if (scale < 1) {
+    throw UnreachablePacking("packing: the growth step jammed at " + fmt_double(scale) +
+                                 " of the full radii; density " + fmt_double(p.density) +
+                                 " cannot be reached by this protocol (closest Z: none, no packing made)",
+                             0);
+  }
+  const double t2 = seconds_since(t_start);
+
+  // Step 3: attraction, interrupted when the mean Z after overlap removal is at Z0.
+  KernelParams att;
+  att.kind = Kernel::attract;
+  att.range = p.attraction_range;
+  att.attraction = p.attraction_force;
+  att.dashpot = 0.5;
+  att.eta = p.contact_eta;
+  KernelParams rep;
+  rep.kind = Kernel::repel;
+  rep.eta = p.contact_eta;
+  nl.xref.clear();
+  std::fill(s.v.begin(), s.v.end(), 0.0);
+
+  // Overlap removal on a copy, returning the Z it ends with.
+  long removal_iters = 0;
+  double t_removal = 0;
+  auto remove_overlaps = [&](System& sys) {
+    const auto t0 = Clock::now();
+    NeighborList nl2;
+    RelaxResult rr = fire_relax(sys, nl2, rep, tol_overlap, 200000, threads);
+    removal_iters += rr.iterations;
+    t_removal += seconds_since(t0);
+    if (!rr.converged) return std::numeric_limits<double>::quiet_NaN();
+    return mean_z_of(rr.last, sys.n);
+  };
+
+  const double z_goal = p.target_z;
+  const double z_window = 0.6 * p.z_tolerance;
+  double best_z = -1, best_dev = std::numeric_limits<double>::infinity();
+  const double dt = p.step3_dt, damping = p.step3_damping;
+  long it = 0, stall_since = 0, trials = 0;
+  double z_max_seen = -1;
+  bool accepted = false;
+  System result;
+  // Overlap removal on a copy; keeps the best trial and accepts one inside the window.
+  auto trial_at = [&](const System& from) {
+    System trial = from;
+    const double zf = remove_overlaps(trial);
+    ++trials;
+    report(4, it, zf, 0);
+    if (std::isfinite(zf) && std::abs(zf - z_goal) < best_dev) {
+      best_dev = std::abs(zf - z_goal);
+      best_z = zf;
+    }
+    if (std::isfinite(zf) && std::abs(zf - z_goal) <= z_window) {
+      result = std::move(trial);
+      accepted = true;
+    }
+    return std::isfinite(zf) ? zf : std::numeric_limits<double>::infinity();
+  };
+  {
+    // Z after growth: when already above the goal, the attraction cannot lower it.
+    const double z_now = trial_at(s);
+    if (!accepted && z_now > z_goal)
+      throw UnreachablePacking("packing: mean Z after growth is already " + fmt_double(z_now) + " > Z0 = " +
+                                   fmt_double(z_goal) + " at density " + fmt_double(p.density) +
+                                   "; closest Z reached: " + fmt_double(z_now),
+                               z_now);
+  }
+  // Snapshots near the goal, so that an overshoot can be undone by bisection over them.
+  struct Snap {
+    double z;
+    System sys;
+  };
+  std::vector<Snap> ring;
+  const std::size_t ring_max = 48;
+  const int snap_every = 10;
+  double loss = 0;  // Z lost by overlap removal at the last trial
+  const int n3 = 3 * s.n;
+  while (!accepted) {
+    if (it >= p.max_iterations || trials > 60) break;
+    nl.ensure(s, list_factor(att), kSkin, threads);
+    const ForceSum fs = compute_forces(s, nl, att, threads);
+    const double z = mean_z_of(fs, s.n);
+    if (it % 200 == 0) report(3, it, z, fs.max_overlap);
+    if (z > z_max_seen + 0.01) {
+      z_max_seen = z;
+      stall_since = it;
+    }
+    if (it - stall_since > 20000) break;  // no growth of Z: the attraction has saturated
+    if (it % snap_every == 0 && z >= z_goal - 1) {
+      if (ring.size() == ring_max) ring.erase(ring.begin());
+      ring.push_back({z, s});
+    }
+    if (z >= z_goal + loss) {
+      const double zf = trial_at(s);
+      if (accepted) break;
+      if (zf < z_goal) {
+        loss = z - zf;
+        ring.clear();  // everything so far is below the goal
+        ring.push_back({z, s});
+      } else {
+        // Overshoot: bisect over the snapshots (the first one is below the goal, or unknown).
+        std::size_t lo = 0, hi = ring.size();
+        while (hi - lo > 1 && !accepted) {
+          const std::size_t mid = (lo + hi) / 2;
+          if (trial_at(ring[mid].sys) < z_goal)
+            lo = mid;
+          else
+            hi = mid;
+        }
+        if (accepted) break;
+        // Z jumps across the window between snapshots: resume from the last one below, slower.
+        s = ring.empty() ? s : ring[lo].sys;
+        loss = ring.empty() ? loss : std::max(0.0, ring[lo].z - z_goal) + 0.5 * z_window;
+        ring.clear();
+        nl.xref.clear();
+        att.attraction *= 0.5;
+      }
+      continue;
+    }
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int k = 0; k < n3; ++k) {
+      s.v[k] = (s.v[k] + dt * s.f[k]) / (1 + damping * dt);
+      s.x[k] += dt * s.v[k];
+    }
+    ++it;
+  }
+  if (!accepted) {
+    throw UnreachablePacking("packing: mean Z0 = " + fmt_double(z_goal) + " not reached at density " +
+                                 fmt_double(p.density) + " within " + std::to_string(it) +
+                                 " attraction iterations; closest Z reached: " + fmt_double(best_z),
+                             best_z);
+  }
+  const double t3 = seconds_since(t_start);
+
+  Configuration c = to_configuration(result, R0);
+  const CoordinationStats st = coordination_stats(c, p.contact_eta);
+  const double rho = c.density();
+  if (std::abs(rho - p.density) > p.density_tolerance || std::abs(st.mean_z - z_goal) > p.z_tolerance ||
+      st.max_overlap_fraction > p.max_overlap_fraction)
+    throw UnreachablePacking("packing: final check failed (density " + fmt_double(rho) + ", Z " +
+                                 fmt_double(st.mean_z) + ", largest overlap " +
+                                 fmt_double(st.max_overlap_fraction) + "); closest Z reached: " +
+                                 fmt_double(st.mean_z),
+                             st.mean_z);
+
+  // Metadata: parameters, achieved statistics, timings.
+  auto& m = c.meta;
+  m["generator"] = "sinter green packing (three-step)";
+  m["model_version"] = SINTER_MODEL_VERSION;
+  m["param.n_particles"] = std::to_string(p.n_particles);
+  m["param.density"] = fmt_double(p.density);
+  m["param.target_z"] = fmt_double(p.target_z);
+  m["param.distribution"] = p.distribution == SizeDistribution::mono ? "mono" : "lognormal";
+  m["param.median_radius_m"] = fmt_double(p.median_radius_m);
+  m["param.sigma_ln"] = fmt_double(p.sigma_ln);
+  m["param.truncation_sigma"] = fmt_double(p.truncation_sigma);
+  m["param.contact_eta"] = fmt_double(p.contact_eta);
+  m["param.growth_envelope"] = fmt_double(p.growth_envelope);
+  m["param.attraction_range"] = fmt_double(p.attraction_range);
+  m["param.attraction_force"] = fmt_double(p.attraction_force);
+  m["seed"] = std::to_string(p.seed);
+  m["threads"] = std::to_string(p.threads);
+  m["density"] = fmt_double(rho);
+  m["mean_z"] = fmt_double(st.mean_z);
+  std::string hist;
+  for (std::size_t k = 0; k < st.histogram.size(); ++k) hist += (k ? "," : "") + std::to_string(st.histogram[k]);
+  m["z_histogram"] = hist;
+  m["max_overlap_fraction"] = fmt_double(st.max_overlap_fraction);
+  double sl = 0, sl2 = 0, sr = 0, sr3 = 0;
+  for (double r : c.radius_m) {
+    sl += std::log(r);
+    sl2 += std::log(r) * std::log(r);
+    sr += r;
+    sr3 += r * r * r;
+  }
+  const double n = static_cast<double>(c.size());
+  m["size.mean_ln_r"] = fmt_double(sl / n);
+  m["size.sd_ln_r"] = fmt_double(std::sqrt(std::max(0.0, sl2 / n - (sl / n) * (sl / n))));
+  m["size.mean_r_m"] = fmt_double(sr / n);
+  m["size.r3_mean_cbrt_m"] = fmt_double(std::cbrt(sr3 / n));
+  m["growth.final_scale"] = fmt_double(scale);
+  m["iterations.growth"] = std::to_string(grow_iters);
+  m["iterations.growth_mc_sweeps"] = std::to_string(mc_sweeps);
+  m["iterations.attraction"] = std::to_string(it);
+  m["iterations.removal"] = std::to_string(removal_iters);
+  m["removal_trials"] = std::to_string(trials);
+  m["time_s.total"] = fmt_double(seconds_since(t_start));
+  m["time_s.placement"] = fmt_double(t1);
+  m["time_s.growth"] = fmt_double(t2 - t1);
+  m["time_s.attraction"] = fmt_double(t3 - t2 - t_removal);
+  m["time_s.removal"] = fmt_double(t_removal);
+  report(4, it, st.mean_z, st.max_overlap_fraction);
+  return c;
+}
+
+}  // namespace sinter
