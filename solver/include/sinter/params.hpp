@@ -53,7 +53,7 @@ struct QuasiStaticOptions {
   double max_step_strain = 1e-3;      // largest contact displacement per step / R*
   double max_dT_per_step_K = 2.0;     // cap on the temperature change per step
   double cg_tolerance = 1e-8;         // relative residual
-  int cg_max_iterations = 2000;
+  int cg_max_iterations = 10000;   // floppy Z0 = 4 packings need thousands at first
   double background_drag = 1e-9;      // of the mean eta_n, on every degree of freedom
   Integrator integrator = Integrator::euler;
   double max_dt_s = 60.0;             // absolute cap (a packing with no contact has no rate)
