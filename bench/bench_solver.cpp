@@ -1,0 +1,330 @@
+// Speed benchmarks of the quasi-static solver (issue 2, "Speed"); numbers in docs/benchmarks.md.
+//
+//   BM_Assemble   QuasiStaticSystem::assemble (law + rows + incidence + rhs + preconditioner)
+//   BM_LawPass    the law pass of assemble alone (a copy of its first loop)
+//   BM_Incidence  the incidence-list build of assemble alone (a copy, serial as in assemble)
+//   BM_Apply      one CG iteration's operator work: apply (K q) + precondition
+//   BM_Solve      solve() to 1e-8, cold (q = 0) or warm (the previous step's solution)
+//   BM_Step       Simulation::step() on the same packings
+//
+// Counters ending in _per_contact / _per_particle / _per_cg_iter are seconds per item (Google
+// Benchmark prints them with SI prefixes: "18.3n" is 18.3 ns).
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "packings.hpp"
+#include "proto_assemble.hpp"
+#include "sinter/simulation.hpp"
+#include "sinter/temperature.hpp"
+
+namespace {
+using namespace sinter;
+using namespace sinter::bench;
+
+const auto kPerItem = benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert;
+
+// kind: 0 fcc with jitter, 1 generated mono-sized, 2 generated log-normal (packings.hpp).
+FixtureSpec spec_of(int cells, int z, int order, int kind) {
+  FixtureSpec f;
+  f.kind = static_cast<Kind>(kind);
+  f.cells = cells;
+  f.target_z = z;
+  f.order = order ? Order::shuffled : Order::sorted;
+  return f;
+}
+
+const Fixture& fixture(int cells, int z, int order, int kind = 0) {
+  static std::map<std::tuple<int, int, int, int>, std::unique_ptr<Fixture>> cache;
+  auto& slot = cache[{cells, z, order, kind}];
+  if (!slot) slot = std::make_unique<Fixture>(make_fixture(spec_of(cells, z, order, kind)));
+  return *slot;
+}
+
+void label(benchmark::State& st, const Fixture& fx) {
+  st.counters["N"] = static_cast<double>(fx.config.size());
+  st.counters["Z"] = fx.contacts.mean_z;
+  st.counters["contacts"] = static_cast<double>(fx.contacts.list.size());
+}
+
+// Args: cells per side, target Z, threads, order (0 sorted, 1 shuffled), pc (0 block-Jacobi,
+// 1 Jacobi), kind (0 fcc, 1 generated, 2 generated log-normal)
+void BM_Assemble(benchmark::State& st) {
+  const Fixture& fx = fixture(st.range(0), st.range(1), st.range(3), st.range(5));
+  const int threads = st.range(2);
+  const Preconditioner pc = st.range(4) ? Preconditioner::jacobi : Preconditioner::block_jacobi;
+  QuasiStaticSystem sys;
+  assemble(sys, fx, pc, threads);  // first touch of the buffers outside the timing
+  for (auto _ : st) {
+    assemble(sys, fx, pc, threads);
+    benchmark::DoNotOptimize(sys.rhs().data());
+  }
+  label(st, fx);
+  st.counters["s_per_contact"] = benchmark::Counter(fx.contacts.list.size(), kPerItem);
+  st.counters["out_of_range"] = static_cast<double>(sys.out_of_range);
+}
+
+// Args as BM_Assemble (pc ignored). The prototype of proto_assemble.hpp; its preconditioner and
+// rhs are compared with the solver's once (rel_diff_pc, rel_diff_rhs: relative 2-norm differences).
+void BM_AssembleProto(benchmark::State& st) {
+  const Fixture& fx = fixture(st.range(0), st.range(1), st.range(3), st.range(5));
+  const int threads = st.range(2);
+  const SimulationParams p;
+  ProtoSystem ps;
+  auto run = [&] {
+    proto_assemble(ps, fx.contacts.list, fx.config.radius_m, fx.contacts.z, fx.law, fx.volume,
+                   p.applied_pressure_Pa, p.quasi_static.background_drag, threads);
+  };
+  run();
+  for (auto _ : st) {
+    run();
+    benchmark::DoNotOptimize(ps.b.data());
+  }
+  QuasiStaticSystem sys;
+  assemble(sys, fx, Preconditioner::block_jacobi, 1);
+  const Eigen::VectorXd r = Eigen::VectorXd::Random(sys.dofs());
+  Eigen::VectorXd z0(sys.dofs()), z1(sys.dofs());
+  sys.precondition(r.data(), z0.data());
+  for (int i = 0; i < ps.n; ++i) z1.segment<6>(6 * i) = ps.pinv[i] * r.segment<6>(6 * i);
+  z1.tail(1) = z0.tail(1);  // box row: unchanged
+  label(st, fx);
+  st.counters["s_per_contact"] = benchmark::Counter(fx.contacts.list.size(), kPerItem);
+  st.counters["rel_diff_pc"] = (z1 - z0).norm() / z0.norm();
+  st.counters["rel_diff_rhs"] = (ps.b - sys.rhs()).norm() / sys.rhs().norm();
+  st.counters["singular"] = ps.singular_particle;
+}
+
+// The first loop of assemble (law evaluation, row fill), serial, for the breakdown.
+void BM_LawPass(benchmark::State& st) {
+  const Fixture& fx = fixture(st.range(0), st.range(1), st.range(2), st.range(3));
+  const auto& cs = fx.contacts.list;
+  const auto& radius = fx.config.radius_m;
+  const auto& z = fx.contacts.z;
+  std::vector<ContactRow> rows(cs.size());
+  std::vector<double> fa(cs.size()), neck(cs.size());
+  for (auto _ : st) {
+    for (std::size_t c = 0; c < cs.size(); ++c) {
+      const ContactGeometry& g = cs[c];
+      const double ri = radius[g.i], rj = radius[g.j], rij = g.rij;
+      const ContactCoefficients k = fx.law.evaluate(ri, rj, rij, z[g.i], z[g.j]);
+      const double inv = 1 / rij;
+      const double ai = (rij * rij + ri * ri - rj * rj) * 0.5 * inv;
+      rows[c] = {g.i, g.j, g.d.x() * inv, g.d.y() * inv, g.d.z() * inv, rij, ai, rij - ai, k.eta_n, k.eta_t};
+      fa[c] = k.sintering_force_N;
+      neck[c] = k.neck_ratio;
+    }
+    benchmark::DoNotOptimize(rows.data());
+    benchmark::ClobberMemory();
+  }
+  label(st, fx);
+  st.counters["s_per_contact"] = benchmark::Counter(cs.size(), kPerItem);
+}
+
+// The incidence-list build of assemble (counting sort of contact ends by particle), serial.
+void BM_Incidence(benchmark::State& st) {
+  const Fixture& fx = fixture(st.range(0), st.range(1), st.range(2), st.range(3));
+  const auto& cs = fx.contacts.list;
+  const int n = static_cast<int>(fx.config.size());
+  const long nc = static_cast<long>(cs.size());
+  std::vector<int> start, inc(2 * nc);
+  for (auto _ : st) {
+    start.assign(n + 1, 0);
+    for (const auto& g : cs) ++start[g.i + 1], ++start[g.j + 1];
+    for (int i = 0; i < n; ++i) start[i + 1] += start[i];
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (long c = 0; c < nc; ++c) {
+      inc[fill[cs[c].i]++] = static_cast<int>(c);
+      inc[fill[cs[c].j]++] = static_cast<int>(c) | (1 << 31);
+    }
+    benchmark::DoNotOptimize(inc.data());
+    benchmark::ClobberMemory();
+  }
+  label(st, fx);
+  st.counters["s_per_contact"] = benchmark::Counter(nc, kPerItem);
+}
+
+// Args: cells, Z, threads, order, pc. One apply + one precondition = the operator work of one
+// CG iteration (Eigen's CG adds 2 dot products, 3 axpys and vector copies on top).
+void BM_Apply(benchmark::State& st) {
+  const Fixture& fx = fixture(st.range(0), st.range(1), st.range(3), st.range(5));
+  const Preconditioner pc = st.range(4) ? Preconditioner::jacobi : Preconditioner::block_jacobi;
+  QuasiStaticSystem sys;
+  assemble(sys, fx, pc, st.range(2));
+  Eigen::VectorXd q = Eigen::VectorXd::Random(sys.dofs()), y(sys.dofs()), zv(sys.dofs());
+  for (auto _ : st) {
+    sys.apply(q.data(), y.data());
+    sys.precondition(y.data(), zv.data());
+    benchmark::DoNotOptimize(zv.data());
+  }
+  label(st, fx);
+  st.counters["s_per_contact"] = benchmark::Counter(fx.contacts.list.size(), kPerItem);
+  st.counters["s_per_particle"] = benchmark::Counter(fx.config.size(), kPerItem);
+}
+
+SimulationParams sim_params(int threads) {
+  SimulationParams p;
+  p.threads = threads;
+  p.stop.density = 0;      // off: the benchmark decides how many steps
+  p.stop.steps = 1000000;
+  return p;
+}
+
+// A state for the solve benchmarks: the system of one Simulation step, assembled here with
+// either preconditioner, plus the Simulation's solution of the step before (the warm start).
+struct SolveState {
+  Fixture fx;                 // contacts, law at this step
+  Eigen::VectorXd q_prev;     // previous step's solution, same particle order
+  double eta_spread = 0;      // max / min eta_n over contacts
+  double eta_p99_p1 = 0;      // 99th / 1st percentile of eta_n
+  double density = 0;
+  long steps_before = 0;
+  bool same_order = false;    // the Simulation kept the fixture's particle order
+};
+
+SolveState make_solve_state(int z, int steps_before, int kind) {
+  SolveState s;
+  const Fixture& green = fixture(14, z, 0, kind);
+  Simulation sim(green.config, sim_params(1));
+  for (int k = 0; k < steps_before + 1; ++k) sim.step();  // +1: a previous solution to warm from
+  s.q_prev = sim.last_solution();
+  const Sample smp = sim.current_sample();
+  s.fx.config = sim.configuration();
+  s.fx.contacts = find_contacts(s.fx.config, FixtureSpec{}.eta);
+  s.fx.law = default_law(s.fx.contacts.mean_z, smp.temperature_K);
+  s.fx.volume = std::pow(s.fx.config.box_m, 3);
+  s.density = s.fx.config.density();
+  s.steps_before = steps_before + 1;
+  // The Simulation's next step assembles exactly this system: check it saw the same contacts.
+  sim.step();
+  const auto& rows = sim.last_system().rows();
+  s.same_order = rows.size() == s.fx.contacts.list.size();
+  for (std::size_t c = 0; s.same_order && c < rows.size(); ++c)
+    s.same_order = rows[c].i == s.fx.contacts.list[c].i && rows[c].j == s.fx.contacts.list[c].j;
+  if (!s.same_order) std::fprintf(stderr, "warning: Simulation reordered particles; warm start invalid\n");
+  QuasiStaticSystem sys;
+  assemble(sys, s.fx, Preconditioner::block_jacobi, 1);
+  std::vector<double> eta;
+  for (const auto& r : sys.rows()) eta.push_back(r.eta_n);
+  std::sort(eta.begin(), eta.end());
+  s.eta_spread = eta.back() / eta.front();
+  s.eta_p99_p1 = eta[eta.size() * 99 / 100] / eta[eta.size() / 100];
+  return s;
+}
+
+const SolveState& solve_state(int z, int steps_before, int kind) {
+  static std::map<std::tuple<int, int, int>, std::unique_ptr<SolveState>> cache;
+  auto& slot = cache[{z, steps_before, kind}];
+  if (!slot) slot = std::make_unique<SolveState>(make_solve_state(z, steps_before, kind));
+  return *slot;
+}
+
+// Args: Z, pc (0 block-Jacobi, 1 Jacobi), start (0 cold, 1 warm), Simulation steps before (0:
+// green), kind. Always 10k particles (14 fcc cells or the generated 10976).
+void BM_Solve(benchmark::State& st) {
+  const SolveState& s = solve_state(st.range(0), st.range(3), st.range(4));
+  const Preconditioner pc = st.range(1) ? Preconditioner::jacobi : Preconditioner::block_jacobi;
+  const bool warm = st.range(2) != 0;
+  QuasiStaticSystem sys;
+  assemble(sys, s.fx, pc, 1);
+  const double tol = SimulationParams{}.quasi_static.cg_tolerance;
+  SolveReport rep;
+  {  // relative residual of the starting guess (what CG has to reduce to 1e-8)
+    const Eigen::VectorXd q0 = warm ? s.q_prev : Eigen::VectorXd::Zero(sys.dofs());
+    Eigen::VectorXd kq(sys.dofs());
+    sys.apply(q0.data(), kq.data());
+    st.counters["r0"] = (sys.rhs() - kq).norm() / sys.rhs().norm();
+  }
+  for (auto _ : st) {
+    st.PauseTiming();
+    Eigen::VectorXd q = warm ? s.q_prev : Eigen::VectorXd::Zero(sys.dofs());
+    st.ResumeTiming();
+    rep = solve(sys, q, tol, 20000);
+    benchmark::DoNotOptimize(q.data());
+  }
+  label(st, s.fx);
+  st.counters["cg_iters"] = rep.iterations;
+  st.counters["residual"] = rep.residual;
+  st.counters["s_per_cg_iter"] = benchmark::Counter(std::max(1, rep.iterations), kPerItem);
+  st.counters["eta_max_min"] = s.eta_spread;
+  st.counters["eta_p99_p1"] = s.eta_p99_p1;
+  st.counters["density"] = s.density;
+  st.counters["same_order"] = s.same_order;
+  if (!rep.converged) st.SetLabel("not converged");
+}
+
+// Args: cells, Z, threads, kind. Steps of one Simulation (after 2 untimed steps: list build, cold solve).
+void BM_Step(benchmark::State& st) {
+  const Fixture& fx = fixture(st.range(0), st.range(1), 0, st.range(3));
+  Simulation sim(fx.config, sim_params(st.range(2)));
+  sim.step();
+  sim.step();
+  const long it0 = sim.summary().cg_iterations_total;
+  long steps = 0;
+  for (auto _ : st) {
+    if (!sim.step()) st.SkipWithError(sim.summary().failure_message.c_str());
+    ++steps;
+  }
+  label(st, fx);
+  st.counters["cg_iters_per_step"] = double(sim.summary().cg_iterations_total - it0) / std::max(1L, steps);
+  st.counters["s_per_contact"] = benchmark::Counter(fx.contacts.list.size(), kPerItem);
+  st.counters["rebuilds"] = sim.neighbor_rebuilds();
+}
+
+// 10k = 14 fcc cells (10976 particles), 50k = 23 cells (48668 particles).
+// The machine is shared: single-thread cases are timed in thread CPU time (robust to other
+// processes taking the core), and every case again in wall time for the 1-vs-2-thread ratio.
+void OpArgs(benchmark::internal::Benchmark* b, bool wall) {
+  for (int cells : {14, 23})
+    for (int z : {6, 10})
+      for (int threads : wall ? std::vector<int>{1, 2} : std::vector<int>{1})
+        for (int order : {0, 1}) b->Args({cells, z, threads, order, 0, 0});
+  for (int kind : {1, 2})  // generated packings: Z = 6 only (Z = 10 is beyond the generator)
+    for (int order : {0, 1}) b->Args({14, 6, 1, order, 0, kind});
+  if (wall) return;
+  for (int cells : {14, 23})
+    for (int z : {6, 10}) b->Args({cells, z, 1, 0, 1, 0});  // Jacobi: assemble without the 6x6 LDLT
+}
+void OpArgsCpu(benchmark::internal::Benchmark* b) { OpArgs(b, false); }
+void OpArgsWall(benchmark::internal::Benchmark* b) { OpArgs(b, true); }
+void PhaseArgs(benchmark::internal::Benchmark* b) {
+  for (int cells : {14, 23})
+    for (int z : {6, 10})
+      for (int order : {0, 1}) b->Args({cells, z, order, 0});
+  for (int kind : {1, 2}) b->Args({14, 6, 0, kind});
+}
+void SolveArgs(benchmark::internal::Benchmark* b) {
+  const int cases[][3] = {{6, 0, 0}, {10, 0, 0}, {6, 0, 1}, {6, 0, 2}, {6, 300, 1}, {6, 300, 2}};
+  for (const auto& c : cases)
+    for (int pc : {0, 1})
+      for (int warm : {0, 1}) b->Args({c[0], pc, warm, c[1], c[2]});
+}
+void StepArgs(benchmark::internal::Benchmark* b) {
+  for (int cells : {14, 23})
+    for (int z : {6, 10})
+      for (int threads : {1, 2}) b->Args({cells, z, threads, 0});
+  for (int threads : {1, 2}) b->Args({14, 6, threads, 1});
+}
+
+const std::vector<std::string> kOpNames{"cells", "Z", "thr", "shuf", "jac", "gen"};
+const std::vector<std::string> kPhaseNames{"cells", "Z", "shuf", "gen"};
+BENCHMARK(BM_Assemble)->Apply(OpArgsCpu)->ArgNames(kOpNames)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Assemble)->Apply(OpArgsWall)->ArgNames(kOpNames)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AssembleProto)->Apply(OpArgsCpu)->ArgNames(kOpNames)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AssembleProto)->Apply(OpArgsWall)->ArgNames(kOpNames)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LawPass)->Apply(PhaseArgs)->ArgNames(kPhaseNames)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Incidence)->Apply(PhaseArgs)->ArgNames(kPhaseNames)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Apply)->Apply(OpArgsCpu)->ArgNames(kOpNames)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Apply)->Apply(OpArgsWall)->ArgNames(kOpNames)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Solve)->Apply(SolveArgs)->ArgNames({"Z", "jac", "warm", "before", "gen"})
+    ->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Step)->Apply(StepArgs)->ArgNames({"cells", "Z", "thr", "gen"})->UseRealTime()
+    ->Unit(benchmark::kMillisecond)->Iterations(5);
+
+}  // namespace
+
+BENCHMARK_MAIN();
