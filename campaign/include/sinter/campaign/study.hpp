@@ -1,5 +1,7 @@
 #pragma once
 // Studies: a JSON file validated against studies/schema/study.schema.json and expanded into runs.
+// The layout of study and params JSON is documented in studies/README.md.
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -8,6 +10,10 @@
 #include "sinter/params.hpp"
 
 namespace sinter::campaign {
+
+// Part of every packing's identity; bump when the generator's output for given params changes.
+// (Belongs beside generate_packing in the solver; kept here until the solver declares one.)
+inline constexpr const char* kPackingGeneratorVersion = "1";
 
 // Stage 1: a packing, identified by its own resolved generator parameters (seed included), so
 // that every run on the same sample (both model variants, say) shares one packing.
@@ -36,15 +42,33 @@ struct Study {
 // Validates (schema and semantics) and expands; throws InputError naming file, JSON path and
 // the expectation. Reads nothing else and writes nothing.
 Study load_study(const std::string& path);
+// The same on a document already in memory; `where` names it in messages.
+Study load_study_text(const std::string& text, const std::string& where);
+
+// One row per run: index, a column per axis, the short run id and short packing id.
+std::string format_plan_table(const Study& study);
+// Ids as shown to people: the first 12 hex digits.
+inline std::string short_id(const std::string& id) { return id.substr(0, 12); }
 
 // JSON <-> solver structs. Unknown keys and wrong types throw InputError naming `where` + path.
+// to_json emits every key (the resolved form); temperatures in C and ramps in K/min as given.
+// Variant constant_z8 resolves to contact_z "fixed" with z_fixed 8 (what runs).
 SimulationParams simulation_params_from_json(const nlohmann::json& j, const std::string& where);
 nlohmann::json to_json(const SimulationParams& p);
 PackingParams packing_params_from_json(const nlohmann::json& j, const std::string& where);
 nlohmann::json to_json(const PackingParams& p);
 
-// Identity: canonical JSON (sorted keys, no whitespace, numbers by the stated policy) and SHA-256.
+// Identity: canonical JSON (sorted keys, no whitespace, every number a double in shortest
+// round-trip form, so 1 and 1.0 are one value) and SHA-256. "threads" is left out of both ids:
+// it is an execution setting, and changing the core count must not rerun a campaign.
 std::string canonical_json(const nlohmann::json& j);
 std::string sha256_hex(const std::string& bytes);
+std::string packing_identity(const nlohmann::json& packing_params,
+                             const std::string& generator_version = kPackingGeneratorVersion);
+std::string run_identity(const nlohmann::json& run_params, const std::string& packing_id,
+                         const std::string& model_version = SINTER_MODEL_VERSION);
+// Packing seed of (setup, z0, replicate) from the study's base seed: a hash, below 2^53.
+std::uint64_t derive_seed(std::uint64_t base_seed, const std::string& setup, double z0,
+                          long replicate);
 
 }  // namespace sinter::campaign
