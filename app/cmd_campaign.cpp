@@ -1,5 +1,231 @@
-// Placeholder so the executable links while this subcommand group is being written.
+// `sinter campaign run|plan|status|verify`, `sinter query|export|plot`, and the internal
+// children `campaign run-one` / `campaign make-packing` the engine starts.
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
 #include "commands.hpp"
+#include "sinter/campaign/export.hpp"
+#include "sinter/campaign/plot.hpp"
+#include "sinter/campaign/scheduler.hpp"
+#include "sinter/campaign/store.hpp"
+#include "sinter/campaign/study.hpp"
+#include "sinter/campaign/worker.hpp"
+
+namespace fs = std::filesystem;
+using namespace sinter::campaign;
+
 namespace sinter::app {
-void register_campaign(CLI::App&) {}
+
+namespace {
+
+std::string ago(double seconds) {
+  if (!(seconds >= 0)) return "?";
+  return seconds < 120 ? fmt::format("{:.0f} s ago", seconds) : fmt::format("{:.0f} min ago", seconds / 60);
+}
+
+std::string axes_text(const std::string& axes_json) {
+  auto j = nlohmann::json::parse(axes_json, nullptr, false);
+  if (!j.is_object()) return axes_json;
+  std::string s;
+  for (auto it = j.begin(); it != j.end(); ++it)
+    s += (s.empty() ? "" : " ") + it.key() + "=" +
+         (it.value().is_string() ? it.value().get<std::string>() : it.value().dump());
+  return s;
+}
+
+int print_status(const std::string& db_path, const std::string& only_study) {
+  Db db = Db::open(db_path, OpenMode::read_only);
+  Store store(std::move(db));
+  auto& d = store.db();
+  return d.read([&] {
+    std::printf("db: %s\n", db_path.c_str());
+    auto st = d.prepare("SELECT name, path FROM study ORDER BY registered_at, name");
+    int shown = 0;
+    while (st.step()) {
+      std::string name = st.text(0);
+      if (!only_study.empty() && name != only_study) continue;
+      ++shown;
+      std::printf("study %s (%s): %s\n", name.c_str(), st.text(1).c_str(),
+                  status_text(store.counts(name)).c_str());
+      auto r = d.prepare(
+          "SELECT run_id, axes, status, attempts, progress_t_s, progress_density, "
+          "progress_mean_z, (julianday('now') - julianday(heartbeat_at)) * 86400, "
+          "failure_class, failure_message FROM runs WHERE study = ? AND status IN "
+          "('running','failed','interrupted') ORDER BY status, ordinal");
+      r.bind(1, name);
+      while (r.step()) {
+        std::string status = r.text(2);
+        if (status == "running")
+          std::printf("  running %s  %s  attempt %lld  t=%.4g s  density %.4f  Z %.3f  heartbeat %s\n",
+                      short_id(r.text(0)).c_str(), axes_text(r.text(1)).c_str(),
+                      static_cast<long long>(r.int64(3)), r.real(4), r.real(5), r.real(6),
+                      ago(r.real(7)).c_str());
+        else
+          std::printf("  %-11s %s  %s  attempt %lld  %s: %s\n", status.c_str(),
+                      short_id(r.text(0)).c_str(), axes_text(r.text(1)).c_str(),
+                      static_cast<long long>(r.int64(3)), r.text(8).c_str(), r.text(9).c_str());
+      }
+    }
+    if (shown == 0)
+      throw InputError(only_study.empty() ? db_path + ": no study recorded yet"
+                                          : db_path + ": no study named '" + only_study + "'");
+    return 0;
+  });
+}
+
+}  // namespace
+
+void register_campaign(CLI::App& app) {
+  auto* camp = app.add_subcommand("campaign", "Parameter studies: run, plan, status, verify");
+  camp->require_subcommand(1);
+
+  // ---- campaign run
+  {
+    auto o = std::make_shared<CampaignOptions>();
+    auto* c = camp->add_subcommand("run", "Run (or resume) every run of a study that is not done");
+    c->add_option("study", o->study_path, "Study JSON file")->required();
+    c->add_option("--db", o->db_path, "SQLite store (default results/<study>.db)");
+    c->add_option("--jobs,-j", o->jobs, "Concurrent runs (default: cores / threads per run)");
+    c->add_option("--threads-per-run", o->threads_per_run, "Threads of each run")->check(CLI::PositiveNumber);
+    c->add_option("--timeout-s", o->timeout_s, "Per-attempt time limit, s (0: none)")->check(CLI::NonNegativeNumber);
+    c->add_option("--workdir", o->workdir, "Packings and checkpoints (default <db>.work, recorded in the db)");
+    c->add_option("--checkpoint-s", o->checkpoint_s, "Checkpoint interval of each run, s")->check(CLI::PositiveNumber);
+    c->add_option("--max-attempts", o->max_attempts, "Attempts for retryable failures")->check(CLI::PositiveNumber);
+    c->add_flag("--retry-failed", o->retry_failed, "Re-queue failed runs of the study");
+    c->add_flag("--quiet,-q", o->quiet, "No progress output");
+    c->callback([o] {
+      auto rep = run_campaign(*o);
+      if (rep.exit_code() != 0) throw CLI::RuntimeError(rep.exit_code());
+    });
+  }
+  // ---- campaign plan
+  {
+    auto path = std::make_shared<std::string>();
+    auto* c = camp->add_subcommand("plan", "Validate a study and list its runs (writes nothing)");
+    c->add_option("study", *path, "Study JSON file")->required();
+    c->callback([path] {
+      Study s = load_study(*path);
+      std::printf("%s", format_plan_table(s).c_str());
+      std::printf("study %s: %zu runs, %zu packings; default db %s\n", s.name.c_str(),
+                  s.runs.size(), s.packings.size(), default_db_path(s).c_str());
+    });
+  }
+  // ---- campaign status
+  {
+    auto study = std::make_shared<std::string>();
+    auto db = std::make_shared<std::string>();
+    auto* c = camp->add_subcommand("status", "Progress of a campaign (safe while it runs)");
+    c->add_option("study", *study, "Study JSON file (selects the study and its default db)");
+    c->add_option("--db", *db, "SQLite store");
+    c->callback([study, db] {
+      std::string name, path = *db;
+      if (!study->empty()) {
+        Study s = load_study(*study);
+        name = s.name;
+        if (path.empty()) path = default_db_path(s);
+      }
+      if (path.empty()) throw InputError("campaign status: give a STUDY file or --db PATH");
+      print_status(path, name);
+    });
+  }
+  // ---- campaign verify
+  {
+    auto study = std::make_shared<std::string>();
+    auto db = std::make_shared<std::string>();
+    auto* c = camp->add_subcommand("verify", "Integrity check, and every done run has its curve and summary");
+    c->add_option("study", *study, "Study JSON file (selects its default db)");
+    c->add_option("--db", *db, "SQLite store");
+    c->callback([study, db] {
+      std::string path = *db;
+      if (path.empty() && !study->empty()) path = default_db_path(load_study(*study));
+      if (path.empty()) throw InputError("campaign verify: give --db PATH or a STUDY file");
+      Store store(Db::open(path, OpenMode::read_only));
+      auto problems = store.verify();
+      auto st = store.db().prepare("SELECT count(*) FROM task WHERE kind = 'run' AND status = 'done'");
+      st.step();
+      long done = static_cast<long>(st.int64(0));
+      for (const auto& p : problems) std::printf("%s: %s\n", path.c_str(), p.c_str());
+      if (!problems.empty()) throw CLI::RuntimeError(1);
+      std::printf("%s: ok (integrity_check ok; %ld done runs, each with curve, summary and provenance)\n",
+                  path.c_str(), done);
+    });
+  }
+  // ---- internal children
+  {
+    auto o = std::make_shared<RunOneOptions>();
+    auto* c = camp->add_subcommand("run-one", "Internal: one run as a child of the engine");
+    c->group("");
+    c->add_option("--params", o->params_path)->required();
+    c->add_option("--packing", o->packing_path)->required();
+    c->add_option("--dir", o->dir)->required();
+    c->add_option("--threads", o->threads);
+    c->add_option("--checkpoint-s", o->checkpoint_s);
+    c->callback([o] {
+      int rc = run_one(*o);
+      std::fflush(nullptr);
+      if (rc != 0) throw CLI::RuntimeError(rc);
+    });
+  }
+  {
+    auto o = std::make_shared<MakePackingOptions>();
+    auto* c = camp->add_subcommand("make-packing", "Internal: one packing as a child of the engine");
+    c->group("");
+    c->add_option("--params", o->params_path)->required();
+    c->add_option("--out", o->out_path)->required();
+    c->add_option("--threads", o->threads);
+    c->callback([o] {
+      int rc = make_packing(*o);
+      std::fflush(nullptr);
+      if (rc != 0) throw CLI::RuntimeError(rc);
+    });
+  }
+  // ---- query
+  {
+    auto db = std::make_shared<std::string>();
+    auto sql = std::make_shared<std::string>();
+    auto csv = std::make_shared<bool>(false);
+    auto* c = app.add_subcommand("query", "Read-only SQL on a campaign store (views: runs, curves, "
+                                          "summaries, provenance, packings, attempts, axes, studies)");
+    c->add_option("db", *db, "SQLite store")->required();
+    c->add_option("sql", *sql, "SQL statement")->required();
+    c->add_flag("--csv", *csv, "CSV instead of tab-separated output");
+    c->callback([db, sql, csv] {
+      run_query(*db, *sql, std::cout, *csv ? QueryFormat::csv : QueryFormat::tsv);
+      std::cout.flush();
+    });
+  }
+  // ---- export
+  {
+    auto db = std::make_shared<std::string>();
+    auto format = std::make_shared<std::string>("csv");
+    auto out = std::make_shared<std::string>("results");
+    auto views = std::make_shared<std::vector<std::string>>();
+    auto* c = app.add_subcommand("export", "Export the views of a campaign store");
+    c->add_option("db", *db, "SQLite store")->required();
+    c->add_option("--format", *format, "Output format")->check(CLI::IsMember({"csv"}));
+    c->add_option("--out", *out, "Output directory");
+    c->add_option("--views", *views, "Views to export (default: all documented)")->delimiter(',');
+    c->callback([db, out, views] {
+      for (const auto& f : export_csv(*db, *out, *views)) std::printf("%s\n", f.c_str());
+    });
+  }
+  // ---- plot
+  {
+    auto o = std::make_shared<PlotOptions>();
+    auto* c = app.add_subcommand("plot", "PNG figures (density vs time, mean Z vs density) with gnuplot");
+    c->add_option("db", o->db_path, "SQLite store")->required();
+    c->add_option("--out", o->out_dir, "Output directory");
+    c->add_option("--study", o->study, "Only this study");
+    c->callback([o] {
+      for (const auto& f : plot_campaign(*o)) std::printf("%s\n", f.c_str());
+    });
+  }
+}
+
 }  // namespace sinter::app

@@ -188,9 +188,19 @@ TEST(Store, ReadOnlyOpenNeverWritesOrCreates) {
   EXPECT_EQ(out.str(), "value\nv\n");
 }
 
-TEST(Store, UnwritableDirectoryGivesAClearError) {
-  if (geteuid() == 0) GTEST_SKIP() << "root can write anywhere";
+TEST(Store, UnwritableOrMissingDirectoryGivesAClearError) {
   TempDir t;
+  { std::ofstream f(t.file("plain.txt")); f << "x"; }
+  auto before = listing(t.path);
+  const std::string under_file = t.file("plain.txt") + "/a.db";
+  try {
+    Db::open(under_file, OpenMode::read_write);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(under_file), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(listing(t.path), before);
+  if (geteuid() == 0) return;  // root writes anywhere: the permission case needs a normal user
   fs::create_directories(t.path / "ro");
   fs::permissions(t.path / "ro", fs::perms::owner_read | fs::perms::owner_exec);
   EXPECT_THROW(Db::open((t.path / "ro" / "a.db").string(), OpenMode::read_write), InputError);

@@ -1,0 +1,232 @@
+#pragma once
+// The campaign store: one SQLite file in WAL mode. The engine is its only writer; readers
+// (`sinter campaign status`, `sinter query`, users' own tools) read the documented views
+// (docs/store.md) while a campaign runs.
+#include <sqlite3.h>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sinter/simulation.hpp"
+#include "sinter/types.hpp"
+
+namespace sinter::campaign {
+
+struct Study;
+
+// A prepared statement; binds are 1-based like SQLite's, columns 0-based.
+class Statement {
+ public:
+  Statement(sqlite3* db, const std::string& sql, const std::string& where);
+  ~Statement();
+  Statement(Statement&& o) noexcept;
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  Statement& bind(int i, std::int64_t v);
+  Statement& bind(int i, int v) { return bind(i, static_cast<std::int64_t>(v)); }
+  Statement& bind(int i, long long v) { return bind(i, static_cast<std::int64_t>(v)); }
+  Statement& bind(int i, double v);  // NaN and infinities are stored as NULL
+  Statement& bind(int i, const std::string& v);
+  Statement& bind(int i, const char* v) { return bind(i, std::string(v)); }
+  Statement& bind_null(int i);
+  template <class T>
+  Statement& bind(int i, const std::optional<T>& v) {
+    return v ? bind(i, *v) : bind_null(i);
+  }
+
+  bool step();  // true: a row is available
+  void reset();
+  void run() { while (step()) {} reset(); }
+
+  int columns() const;
+  std::string column_name(int c) const;
+  bool is_null(int c) const;
+  std::int64_t int64(int c) const;
+  double real(int c) const;  // NULL -> NaN
+  std::string text(int c) const;  // NULL -> ""
+  int type(int c) const;
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* stmt_ = nullptr;
+  std::string where_;
+};
+
+enum class OpenMode { read_only, read_write };
+
+// One connection. Every write transaction is BEGIN IMMEDIATE (`write`), so a writer waits for
+// the lock up front (busy timeout) instead of failing halfway with "database is locked".
+class Db {
+ public:
+  Db() = default;
+  ~Db();
+  Db(Db&& o) noexcept;
+  Db& operator=(Db&& o) noexcept;
+  Db(const Db&) = delete;
+  Db& operator=(const Db&) = delete;
+
+  // read_write creates the file and the schema when missing; read_only never writes (and sets
+  // query_only). Throws InputError naming the file for a missing, unwritable, non-SQLite or
+  // foreign/newer database, and for a network filesystem (WAL needs local shared memory).
+  static Db open(const std::string& path, OpenMode mode);
+
+  sqlite3* handle() const { return db_; }
+  const std::string& path() const { return path_; }
+  void exec(const std::string& sql);
+  Statement prepare(const std::string& sql);
+  std::int64_t changes() const;
+
+  // Runs `f` inside BEGIN IMMEDIATE ... COMMIT; rolls back and rethrows on exceptions.
+  template <class F>
+  auto write(F&& f) -> decltype(f()) {
+    begin_immediate();
+    try {
+      if constexpr (std::is_void_v<decltype(f())>) {
+        f();
+        commit();
+      } else {
+        auto r = f();
+        commit();
+        return r;
+      }
+    } catch (...) {
+      rollback();
+      throw;
+    }
+  }
+  // A consistent snapshot for multi-statement reads.
+  template <class F>
+  auto read(F&& f) -> decltype(f()) {
+    exec("BEGIN");
+    try {
+      if constexpr (std::is_void_v<decltype(f())>) {
+        f();
+        exec("COMMIT");
+      } else {
+        auto r = f();
+        exec("COMMIT");
+        return r;
+      }
+    } catch (...) {
+      rollback();
+      throw;
+    }
+  }
+
+ private:
+  void begin_immediate();
+  void commit();
+  void rollback();
+  sqlite3* db_ = nullptr;
+  std::string path_;
+};
+
+inline constexpr int kSchemaVersion = 1;
+inline constexpr std::int32_t kApplicationId = 0x53494e54;  // "SINT"
+
+// Filesystem magic numbers (statfs f_type) on which SQLite's WAL is unsafe; returns the name
+// ("nfs", "lustre", ...) or empty for a local filesystem.
+std::string network_filesystem_name(long f_type);
+
+// Who owns a running task: pid + process start time (pid reuse) + boot id (reboots) + host.
+struct Owner {
+  int pid = 0;
+  long long start_ticks = 0;
+  std::string boot_id, host;
+};
+Owner current_owner();
+bool owner_alive(const Owner& o);
+
+enum class TaskKind { packing, run };
+
+struct ClaimedTask {
+  std::string id;
+  TaskKind kind = TaskKind::run;
+  std::string params;      // canonical JSON
+  std::string packing_id;  // runs only
+  int attempt = 0;         // 1-based number of this attempt
+};
+
+// What became of one child process.
+struct AttemptOutcome {
+  std::string status;         // "done", "failed", "queued" (retry), "interrupted"
+  std::string failure_class;  // empty when done
+  std::string failure_message;
+  std::string stderr_tail;
+  std::optional<int> exit_code, term_signal;
+  std::optional<long> resumed_from_step;
+  double wall_s = 0, user_s = 0, sys_s = 0;
+  long peak_rss_kb = 0;
+  int child_pid = 0;
+};
+
+// Provenance recorded with every finished run (wall/user/sys/peak memory are summed/maxed over
+// attempts from the `attempt` table).
+struct ProvenanceInfo {
+  std::string engine_version, model_version, git_describe, source_dir, compiler, build_flags;
+  std::string host, kernel, cpu_model, sqlite_version;
+  int cpu_count = 0, jobs = 0, threads_per_run = 0;
+  std::optional<std::int64_t> seed;
+  std::string study, study_sha256;
+};
+
+struct StatusCounts {
+  long total = 0, done = 0, running = 0, failed = 0, queued = 0, interrupted = 0;
+};
+
+// Domain operations on the store; all writes are single BEGIN IMMEDIATE transactions.
+class Store {
+ public:
+  explicit Store(Db db) : db_(std::move(db)) {}
+  Db& db() { return db_; }
+
+  // Records the study, its runs (shared by id with other studies) and packings; rebuilds the
+  // `runs` view so that it has one column per axis of every registered study.
+  void register_study(const Study& s);
+
+  // Marks tasks whose owner engine is dead as interrupted. Returns how many.
+  int take_over_dead(const Owner& me);
+
+  // Claims the next task of `study` for `me`: first a packing some unfinished run needs, then a
+  // run whose packing is done. Atomic (UPDATE ... WHERE status IN (...) under BEGIN IMMEDIATE),
+  // so two engines never run the same task. Empty when nothing is claimable now.
+  std::optional<ClaimedTask> claim_next(const std::string& study, const Owner& me);
+
+  void set_child(const std::string& task_id, int child_pid, const Owner& me);
+  // Heartbeat for every task `me` owns, with the latest progress of runs.
+  struct Progress {
+    std::string task_id;
+    std::optional<double> t_s, density, mean_z;
+  };
+  void heartbeat(const Owner& me, const std::vector<Progress>& progress);
+
+  // Closes an attempt. For a finished run, `samples` and `summary` go in with status done (or
+  // failed for a solver-reported failure) in ONE transaction, with provenance.
+  void finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptOutcome& o,
+                      const std::vector<Sample>* samples, const Summary* summary,
+                      const ProvenanceInfo* prov, const std::string& artifact = {});
+
+  // Fails the queued runs that need a packing which failed for good.
+  int fail_runs_of_packing(const std::string& packing_id, const std::string& message);
+
+  StatusCounts counts(const std::string& study);  // runs only
+  // Runs of the study still owned by a live other engine or waiting on its packings.
+  long foreign_running(const std::string& study, const Owner& me);
+  std::optional<std::string> packing_artifact(const std::string& packing_id);
+
+  // PRAGMA integrity_check plus: every done run has samples and a summary. Returns problems.
+  std::vector<std::string> verify();
+
+  std::optional<std::string> meta(const std::string& key);
+  void set_meta(const std::string& key, const std::string& value);
+
+ private:
+  Db db_;
+};
+
+std::string status_text(const StatusCounts& c);
+
+}  // namespace sinter::campaign

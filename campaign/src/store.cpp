@@ -1,0 +1,760 @@
+// SQLite store: connection, schema and migrations, and the domain operations of the engine.
+#include "sinter/campaign/store.hpp"
+
+#include <sys/statfs.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <thread>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "sinter/campaign/study.hpp"
+
+namespace fs = std::filesystem;
+
+namespace sinter::campaign {
+
+namespace {
+
+[[noreturn]] void sql_fail(sqlite3* db, int rc, const std::string& where) {
+  const char* msg = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
+  throw std::runtime_error(fmt::format("{}: SQLite error {}: {}", where, rc, msg));
+}
+
+// Identifier quoting for view columns built from axis names.
+std::string quote_ident(const std::string& s) {
+  std::string r = "\"";
+  for (char c : s) {
+    if (c == '"') r += '"';
+    r += c;
+  }
+  return r + "\"";
+}
+
+std::string json_path_of(const std::string& key) {
+  std::string r = "$.\"";
+  for (char c : key) {
+    if (c == '"' || c == '\\') r += '\\';
+    r += c;
+  }
+  return r + "\"";
+}
+
+constexpr const char* kNow = "strftime('%Y-%m-%dT%H:%M:%fZ','now')";
+
+// Schema migrations: migration k brings user_version from k-1 to k. Applied in one transaction.
+const std::vector<std::string>& migrations() {
+  static const std::vector<std::string> m = {
+      // 1: initial schema. Tables are private; users read the views (docs/store.md).
+      R"sql(
+CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE study(
+  name TEXT PRIMARY KEY, path TEXT NOT NULL, file_sha256 TEXT NOT NULL, document TEXT NOT NULL,
+  axis_names TEXT NOT NULL, registered_at TEXT NOT NULL, updated_at TEXT NOT NULL);
+CREATE TABLE task(
+  id TEXT PRIMARY KEY,
+  kind TEXT NOT NULL CHECK (kind IN ('packing','run')),
+  packing_id TEXT,
+  params TEXT NOT NULL,
+  status TEXT NOT NULL DEFAULT 'queued'
+    CHECK (status IN ('queued','running','done','failed','interrupted')),
+  attempts INTEGER NOT NULL DEFAULT 0,
+  failures INTEGER NOT NULL DEFAULT 0,
+  failure_class TEXT, failure_message TEXT, stderr_tail TEXT, exit_code INTEGER, term_signal INTEGER,
+  owner_pid INTEGER, owner_start_ticks INTEGER, owner_boot_id TEXT, owner_host TEXT,
+  child_pid INTEGER, heartbeat_at TEXT,
+  progress_t_s REAL, progress_density REAL, progress_mean_z REAL,
+  created_at TEXT NOT NULL, started_at TEXT, finished_at TEXT,
+  wall_s REAL NOT NULL DEFAULT 0,
+  artifact TEXT);
+CREATE INDEX task_by_status ON task(kind, status);
+CREATE INDEX task_by_packing ON task(packing_id);
+CREATE TABLE member(
+  study TEXT NOT NULL, run_id TEXT NOT NULL, ordinal INTEGER NOT NULL, axes TEXT NOT NULL,
+  PRIMARY KEY (study, run_id));
+CREATE TABLE axis_value(
+  study TEXT NOT NULL, run_id TEXT NOT NULL, name TEXT NOT NULL, value,
+  PRIMARY KEY (study, run_id, name));
+CREATE TABLE attempt(
+  task_id TEXT NOT NULL, attempt INTEGER NOT NULL, engine_pid INTEGER, child_pid INTEGER,
+  started_at TEXT NOT NULL, ended_at TEXT, outcome TEXT, failure_class TEXT, failure_message TEXT,
+  exit_code INTEGER, term_signal INTEGER, stderr_tail TEXT, resumed_from_step INTEGER,
+  wall_s REAL, user_s REAL, sys_s REAL, peak_rss_kb INTEGER,
+  PRIMARY KEY (task_id, attempt));
+CREATE TABLE sample(
+  run_id TEXT NOT NULL, seq INTEGER NOT NULL, step INTEGER, t_s REAL, temperature_K REAL,
+  density REAL, mean_z REAL, box_m REAL, strain_rate_1_s REAL, neck_ratio_mean REAL,
+  neck_ratio_sd REAL, contacts INTEGER, contacts_formed INTEGER, contacts_lost INTEGER,
+  solver_iterations INTEGER, solver_residual REAL, inertia_ratio REAL,
+  out_of_range_fraction REAL, wall_s REAL, z_histogram TEXT,
+  PRIMARY KEY (run_id, seq)) WITHOUT ROWID;
+CREATE TABLE run_summary(
+  run_id TEXT PRIMARY KEY, time_to_070_s REAL, time_to_075_s REAL, time_to_080_s REAL,
+  time_to_085_s REAL, final_density REAL, final_mean_z REAL, final_time_s REAL, steps INTEGER,
+  failure_class TEXT, failure_message TEXT, stop_reason TEXT, out_of_range_fraction REAL,
+  law_evaluations INTEGER, cg_iterations_total INTEGER, neighbor_rebuilds INTEGER);
+CREATE TABLE run_provenance(
+  task_id TEXT PRIMARY KEY, engine_version TEXT, model_version TEXT, git_describe TEXT,
+  source_dir TEXT, compiler TEXT, build_flags TEXT, host TEXT, kernel TEXT, cpu_model TEXT,
+  cpu_count INTEGER, jobs INTEGER, threads_per_run INTEGER, seed INTEGER, study TEXT,
+  study_sha256 TEXT, attempts INTEGER, wall_s REAL, user_s REAL, sys_s REAL,
+  peak_rss_kb INTEGER, sqlite_version TEXT, recorded_at TEXT NOT NULL);
+
+CREATE VIEW curves AS
+  SELECT run_id, seq, step, t_s, temperature_K, density, mean_z, box_m, strain_rate_1_s,
+         neck_ratio_mean, neck_ratio_sd, contacts, contacts_formed, contacts_lost,
+         solver_iterations, solver_residual, inertia_ratio, out_of_range_fraction, wall_s,
+         z_histogram
+  FROM sample;
+CREATE VIEW summaries AS
+  SELECT s.run_id, t.status, s.time_to_070_s, s.time_to_075_s, s.time_to_080_s, s.time_to_085_s,
+         s.final_density, s.final_mean_z, s.final_time_s, s.steps, s.failure_class,
+         s.failure_message, s.stop_reason, s.out_of_range_fraction, s.law_evaluations,
+         s.cg_iterations_total, s.neighbor_rebuilds
+  FROM run_summary s JOIN task t ON t.id = s.run_id;
+CREATE VIEW provenance AS SELECT p.task_id AS run_id, p.* FROM run_provenance p;
+CREATE VIEW packings AS
+  SELECT id AS packing_id, status, attempts, failure_class, failure_message, artifact AS path,
+         json_extract(params, '$.seed') AS seed, json_extract(params, '$.n_particles') AS n_particles,
+         created_at, started_at, finished_at, wall_s, params
+  FROM task WHERE kind = 'packing';
+CREATE VIEW attempts AS
+  SELECT task_id AS id, attempt, outcome, failure_class, failure_message, exit_code, term_signal,
+         resumed_from_step, started_at, ended_at, wall_s, user_s, sys_s, peak_rss_kb, engine_pid,
+         child_pid, stderr_tail
+  FROM attempt;
+CREATE VIEW axes AS SELECT study, run_id, name, value FROM axis_value;
+CREATE VIEW studies AS
+  SELECT name AS study, path, file_sha256, registered_at, updated_at, axis_names,
+         (SELECT count(*) FROM member m WHERE m.study = study.name) AS runs
+  FROM study;
+)sql",
+  };
+  return m;
+}
+
+// The `runs` view: fixed columns plus one per axis (union over studies; NULL where a study
+// lacks the axis). Rebuilt whenever a study is registered.
+std::string runs_view_sql(const std::vector<std::string>& axis_names) {
+  static const std::set<std::string> fixed = {
+      "study", "run_id", "ordinal", "packing_id", "status", "attempts", "failures",
+      "failure_class", "failure_message", "created_at", "started_at", "finished_at", "wall_s",
+      "heartbeat_at", "progress_t_s", "progress_density", "progress_mean_z", "axes", "params"};
+  std::string cols;
+  for (const auto& a : axis_names) {
+    std::string col = fixed.count(a) ? "axis_" + a : a;
+    cols += fmt::format("  json_extract(m.axes, '{}') AS {},\n", json_path_of(a), quote_ident(col));
+  }
+  return fmt::format(R"sql(
+CREATE VIEW runs AS SELECT
+  m.study, t.id AS run_id, m.ordinal,
+{}  t.packing_id, t.status, t.attempts, t.failures, t.failure_class, t.failure_message,
+  t.created_at, t.started_at, t.finished_at, t.wall_s, t.heartbeat_at,
+  t.progress_t_s, t.progress_density, t.progress_mean_z, m.axes, t.params
+FROM member m JOIN task t ON t.id = m.run_id;)sql",
+                     cols);
+}
+
+bool file_is_wal(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  unsigned char h[20] = {};
+  if (!f.read(reinterpret_cast<char*>(h), 20)) return false;
+  return h[18] == 2 && h[19] == 2;
+}
+
+void busy_retry(const std::function<int()>& f, sqlite3* db, const std::string& where) {
+  // Changing the journal mode of a fresh file can report BUSY without calling the busy handler
+  // when several processes open it at once; retry for a while.
+  for (int i = 0;; ++i) {
+    int rc = f();
+    if (rc == SQLITE_OK || rc == SQLITE_DONE || rc == SQLITE_ROW) return;
+    if ((rc != SQLITE_BUSY && rc != SQLITE_LOCKED) || i > 400) sql_fail(db, rc, where);
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+}
+
+std::int64_t pragma_int(Db& db, const std::string& name) {
+  auto st = db.prepare("PRAGMA " + name);
+  st.step();
+  return st.int64(0);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- Statement
+
+Statement::Statement(sqlite3* db, const std::string& sql, const std::string& where)
+    : db_(db), where_(where) {
+  int rc = sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt_, nullptr);
+  if (rc != SQLITE_OK) sql_fail(db, rc, where + ": preparing `" + sql.substr(0, 80) + "`");
+}
+Statement::~Statement() { sqlite3_finalize(stmt_); }
+Statement::Statement(Statement&& o) noexcept : db_(o.db_), stmt_(o.stmt_), where_(o.where_) {
+  o.stmt_ = nullptr;
+}
+Statement& Statement::bind(int i, std::int64_t v) {
+  sqlite3_bind_int64(stmt_, i, v);
+  return *this;
+}
+Statement& Statement::bind(int i, double v) {
+  if (std::isfinite(v))
+    sqlite3_bind_double(stmt_, i, v);
+  else
+    sqlite3_bind_null(stmt_, i);
+  return *this;
+}
+Statement& Statement::bind(int i, const std::string& v) {
+  sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+  return *this;
+}
+Statement& Statement::bind_null(int i) {
+  sqlite3_bind_null(stmt_, i);
+  return *this;
+}
+bool Statement::step() {
+  int rc = sqlite3_step(stmt_);
+  if (rc == SQLITE_ROW) return true;
+  if (rc == SQLITE_DONE) return false;
+  std::string msg = sqlite3_errmsg(db_);
+  sqlite3_reset(stmt_);
+  throw std::runtime_error(fmt::format("{}: SQLite error {}: {}", where_, rc, msg));
+}
+void Statement::reset() {
+  sqlite3_reset(stmt_);
+  sqlite3_clear_bindings(stmt_);
+}
+int Statement::columns() const { return sqlite3_column_count(stmt_); }
+std::string Statement::column_name(int c) const { return sqlite3_column_name(stmt_, c); }
+bool Statement::is_null(int c) const { return sqlite3_column_type(stmt_, c) == SQLITE_NULL; }
+int Statement::type(int c) const { return sqlite3_column_type(stmt_, c); }
+std::int64_t Statement::int64(int c) const { return sqlite3_column_int64(stmt_, c); }
+double Statement::real(int c) const {
+  return is_null(c) ? std::nan("") : sqlite3_column_double(stmt_, c);
+}
+std::string Statement::text(int c) const {
+  auto p = sqlite3_column_text(stmt_, c);
+  return p ? std::string(reinterpret_cast<const char*>(p),
+                         static_cast<std::size_t>(sqlite3_column_bytes(stmt_, c)))
+           : std::string();
+}
+
+// ---------------------------------------------------------------- Db
+
+Db::~Db() {
+  if (db_) sqlite3_close_v2(db_);
+}
+Db::Db(Db&& o) noexcept : db_(o.db_), path_(std::move(o.path_)) { o.db_ = nullptr; }
+Db& Db::operator=(Db&& o) noexcept {
+  if (this != &o) {
+    if (db_) sqlite3_close_v2(db_);
+    db_ = o.db_;
+    path_ = std::move(o.path_);
+    o.db_ = nullptr;
+  }
+  return *this;
+}
+
+void Db::exec(const std::string& sql) {
+  char* err = nullptr;
+  int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err);
+  if (rc != SQLITE_OK) {
+    std::string msg = err ? err : sqlite3_errstr(rc);
+    sqlite3_free(err);
+    throw std::runtime_error(fmt::format("{}: SQLite error {}: {}", path_, rc, msg));
+  }
+}
+Statement Db::prepare(const std::string& sql) { return Statement(db_, sql, path_); }
+std::int64_t Db::changes() const { return sqlite3_changes64(db_); }
+void Db::begin_immediate() { exec("BEGIN IMMEDIATE"); }
+void Db::commit() { exec("COMMIT"); }
+void Db::rollback() {
+  if (db_ && !sqlite3_get_autocommit(db_)) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+}
+
+std::string network_filesystem_name(long f_type) {
+  static const std::map<unsigned long, const char*> names = {
+      {0x6969UL, "nfs"},         {0x517BUL, "smb"},          {0xFF534D42UL, "cifs"},
+      {0xFE534D42UL, "smb2"},    {0x0BD00BD0UL, "lustre"},   {0x47504653UL, "gpfs"},
+      {0x00C36400UL, "ceph"},    {0x5346414FUL, "afs"},      {0x01021997UL, "9p"},
+      {0x65735546UL, "fuse"},    {0x19830326UL, "beegfs"},   {0xAAD7AAEAUL, "panfs"},
+      {0x7461636FUL, "ocfs2"},   {0x01161970UL, "gfs2"}};
+  auto it = names.find(static_cast<unsigned long>(f_type) & 0xFFFFFFFFUL);
+  return it == names.end() ? std::string() : it->second;
+}
+
+Db Db::open(const std::string& path, OpenMode mode) {
+  std::error_code ec;
+  const bool exists = fs::exists(path, ec);
+  if (mode == OpenMode::read_only && !exists)
+    throw InputError(fmt::format("{}: no such database file", path));
+  if (exists && fs::is_directory(path, ec))
+    throw InputError(fmt::format("{}: is a directory, expected an SQLite database file", path));
+  fs::path dir = fs::absolute(path).parent_path();
+  if (!fs::is_directory(dir, ec))
+    throw InputError(fmt::format("{}: directory {} does not exist", path, dir.string()));
+
+  struct statfs sfs{};
+  if (statfs(dir.c_str(), &sfs) == 0) {
+    std::string netfs = network_filesystem_name(static_cast<long>(sfs.f_type));
+    const char* allow = std::getenv("SINTER_ALLOW_NETWORK_FS");
+    bool refuse = !netfs.empty() && !(allow && std::string(allow) == "1");
+    if (refuse && mode == OpenMode::read_only && !file_is_wal(path)) refuse = false;
+    if (refuse)
+      throw InputError(fmt::format(
+          "{}: the directory is on a network filesystem ({}); SQLite's WAL mode needs shared "
+          "memory on a local disk and can corrupt the database there. Put the database on a "
+          "local disk (e.g. node-local /tmp or $TMPDIR) and copy it afterwards with "
+          "`sqlite3 DB \"VACUUM INTO 'copy.db'\"` (set SINTER_ALLOW_NETWORK_FS=1 to override)",
+          path, netfs));
+  }
+  if (mode == OpenMode::read_write) {
+    // Check writability ourselves so the message names the file instead of "readonly db".
+    if (exists ? access(path.c_str(), W_OK) != 0 : access(dir.c_str(), W_OK) != 0)
+      throw InputError(fmt::format("{}: not writable ({})", exists ? path : dir.string(),
+                                   std::strerror(errno)));
+  }
+
+  Db db;
+  db.path_ = path;
+  int flags = mode == OpenMode::read_only ? SQLITE_OPEN_READONLY
+                                          : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE;
+  int rc = sqlite3_open_v2(path.c_str(), &db.db_, flags | SQLITE_OPEN_NOMUTEX, nullptr);
+  if (rc != SQLITE_OK)
+    throw InputError(fmt::format("{}: cannot open database: {}", path,
+                                 db.db_ ? sqlite3_errmsg(db.db_) : sqlite3_errstr(rc)));
+  sqlite3_busy_timeout(db.db_, 30000);
+  sqlite3_extended_result_codes(db.db_, 0);
+
+  // A read first: a non-SQLite or corrupt file fails here, before anything is written.
+  std::int64_t version = 0, app_id = 0, objects = 0;
+  try {
+    version = pragma_int(db, "user_version");
+    app_id = pragma_int(db, "application_id");
+    auto st = db.prepare("SELECT count(*) FROM sqlite_schema");
+    st.step();
+    objects = st.int64(0);
+  } catch (const std::exception&) {
+    throw InputError(fmt::format("{}: not a readable SQLite database ({})", path,
+                                 sqlite3_errmsg(db.db_)));
+  }
+  if ((version > 0 || objects > 0) && app_id != kApplicationId)
+    throw InputError(fmt::format(
+        "{}: an SQLite database, but not a sinter campaign store (application_id {:#x})", path,
+        app_id));
+  if (version > kSchemaVersion)
+    throw InputError(fmt::format("{}: schema version {} is newer than this sinter ({}); use a "
+                                 "newer sinter", path, version, kSchemaVersion));
+
+  if (mode == OpenMode::read_only) {
+    if (version == 0)
+      throw InputError(fmt::format("{}: an empty database, not a sinter campaign store", path));
+    if (version < kSchemaVersion)
+      throw InputError(fmt::format("{}: schema version {} is older than this sinter's ({}); "
+                                   "run `sinter campaign run` on it once to migrate",
+                                   path, version, kSchemaVersion));
+    db.exec("PRAGMA query_only=1");
+    return db;
+  }
+
+  busy_retry(
+      [&] { return sqlite3_exec(db.db_, "PRAGMA journal_mode=WAL", nullptr, nullptr, nullptr); },
+      db.db_, path + ": enabling WAL");
+  {
+    auto st = db.prepare("PRAGMA journal_mode");
+    st.step();
+    if (st.text(0) != "wal")
+      throw InputError(fmt::format("{}: could not enable WAL mode (journal_mode is {})", path,
+                                   st.text(0)));
+  }
+  db.exec("PRAGMA synchronous=NORMAL");  // WAL + NORMAL: durable at checkpoints, never corrupt
+  db.exec("PRAGMA foreign_keys=ON");
+  if (version < kSchemaVersion) {
+    // Migrations in one IMMEDIATE transaction; the version is re-read under the lock so that
+    // several processes opening a fresh file at once apply them exactly once.
+    db.write([&] {
+      std::int64_t v = pragma_int(db, "user_version");
+      for (std::size_t k = static_cast<std::size_t>(v); k < migrations().size(); ++k)
+        db.exec(migrations()[k]);
+      if (v < kSchemaVersion) {
+        db.exec(fmt::format("PRAGMA application_id={}", kApplicationId));
+        db.exec(fmt::format("PRAGMA user_version={}", kSchemaVersion));
+      }
+      if (v == 0) db.exec(runs_view_sql({}));
+    });
+  }
+  return db;
+}
+
+// ---------------------------------------------------------------- Store
+
+std::optional<std::string> Store::meta(const std::string& key) {
+  auto st = db_.prepare("SELECT value FROM meta WHERE key = ?");
+  st.bind(1, key);
+  if (st.step()) return st.text(0);
+  return std::nullopt;
+}
+void Store::set_meta(const std::string& key, const std::string& value) {
+  db_.write([&] {
+    db_.prepare("INSERT INTO meta(key, value) VALUES (?, ?) "
+                "ON CONFLICT(key) DO UPDATE SET value = excluded.value")
+        .bind(1, key)
+        .bind(2, value)
+        .run();
+  });
+}
+
+void Store::register_study(const Study& s) {
+  db_.write([&] {
+    auto up = db_.prepare(fmt::format(
+        "INSERT INTO study(name, path, file_sha256, document, axis_names, registered_at, "
+        "updated_at) VALUES (?1, ?2, ?3, ?4, ?5, {0}, {0}) ON CONFLICT(name) DO UPDATE SET "
+        "path = ?2, file_sha256 = ?3, document = ?4, axis_names = ?5, updated_at = {0} "
+        "WHERE file_sha256 <> ?3 OR path <> ?2",
+        kNow));
+    up.bind(1, s.name)
+        .bind(2, s.path)
+        .bind(3, s.file_sha256)
+        .bind(4, s.document.dump())
+        .bind(5, nlohmann::json(s.axis_names).dump())
+        .run();
+    auto task = db_.prepare(fmt::format(
+        "INSERT INTO task(id, kind, packing_id, params, created_at) VALUES (?, ?, ?, ?, {}) "
+        "ON CONFLICT(id) DO NOTHING",
+        kNow));
+    for (const auto& p : s.packings)
+      task.bind(1, p.id).bind(2, "packing").bind_null(3).bind(4, canonical_json(p.params)).run();
+    for (const auto& r : s.runs)
+      task.bind(1, r.id).bind(2, "run").bind(3, r.packing.id).bind(4, canonical_json(r.params)).run();
+    // Membership is replaced: an edited study keeps the tasks (and results) it still uses.
+    db_.prepare("DELETE FROM member WHERE study = ?").bind(1, s.name).run();
+    db_.prepare("DELETE FROM axis_value WHERE study = ?").bind(1, s.name).run();
+    auto mem = db_.prepare("INSERT OR REPLACE INTO member(study, run_id, ordinal, axes) VALUES (?, ?, ?, ?)");
+    auto ax = db_.prepare("INSERT OR REPLACE INTO axis_value(study, run_id, name, value) VALUES (?, ?, ?, ?)");
+    long ordinal = 0;
+    for (const auto& r : s.runs) {
+      mem.bind(1, s.name).bind(2, r.id).bind(3, ordinal++).bind(4, r.axes.dump()).run();
+      for (auto it = r.axes.begin(); it != r.axes.end(); ++it) {
+        ax.bind(1, s.name).bind(2, r.id).bind(3, it.key());
+        const auto& v = it.value();
+        if (v.is_number_integer())
+          ax.bind(4, v.get<std::int64_t>());
+        else if (v.is_number())
+          ax.bind(4, v.get<double>());
+        else if (v.is_string())
+          ax.bind(4, v.get<std::string>());
+        else if (v.is_boolean())
+          ax.bind(4, v.get<bool>() ? 1 : 0);
+        else
+          ax.bind(4, v.dump());
+        ax.run();
+      }
+    }
+    // Union of the axes of all studies, in first-seen order.
+    std::vector<std::string> names;
+    std::set<std::string> seen;
+    auto st = db_.prepare("SELECT axis_names FROM study ORDER BY registered_at, name");
+    while (st.step())
+      for (const auto& a : nlohmann::json::parse(st.text(0)))
+        if (seen.insert(a.get<std::string>()).second) names.push_back(a.get<std::string>());
+    db_.exec("DROP VIEW IF EXISTS runs");
+    db_.exec(runs_view_sql(names));
+  });
+}
+
+int Store::take_over_dead(const Owner& me) {
+  return db_.write([&] {
+    struct Stale {
+      std::string id;
+      int attempt;
+    };
+    std::vector<Stale> dead;
+    auto st = db_.prepare(
+        "SELECT id, attempts, owner_pid, owner_start_ticks, owner_boot_id, owner_host FROM task "
+        "WHERE status = 'running'");
+    while (st.step()) {
+      Owner o{static_cast<int>(st.int64(2)), st.int64(3), st.text(4), st.text(5)};
+      bool mine = o.pid == me.pid && o.start_ticks == me.start_ticks && o.boot_id == me.boot_id;
+      if (!mine && !owner_alive(o)) dead.push_back({st.text(0), static_cast<int>(st.int64(1))});
+    }
+    auto upd = db_.prepare(
+        "UPDATE task SET status = 'interrupted', owner_pid = NULL, owner_start_ticks = NULL, "
+        "owner_boot_id = NULL, owner_host = NULL, child_pid = NULL, failure_class = 'engine_lost', "
+        "failure_message = 'the engine that ran it died; taken over' WHERE id = ? AND status = 'running'");
+    auto att = db_.prepare(fmt::format(
+        "UPDATE attempt SET ended_at = {}, outcome = 'interrupted', failure_class = 'engine_lost' "
+        "WHERE task_id = ? AND attempt = ? AND ended_at IS NULL",
+        kNow));
+    for (const auto& d : dead) {
+      upd.bind(1, d.id).run();
+      att.bind(1, d.id).bind(2, d.attempt).run();
+    }
+    // Runs still queued behind a packing that failed for good (an engine died in between).
+    db_.exec(fmt::format(
+        "UPDATE task SET status = 'failed', failure_class = 'packing_failed', failure_message = "
+        "'its packing failed', finished_at = {} WHERE kind = 'run' AND status IN "
+        "('queued','interrupted') AND packing_id IN (SELECT id FROM task WHERE kind = 'packing' "
+        "AND status = 'failed')",
+        kNow));
+    return static_cast<int>(dead.size());
+  });
+}
+
+std::optional<ClaimedTask> Store::claim_next(const std::string& study, const Owner& me) {
+  return db_.write([&]() -> std::optional<ClaimedTask> {
+    // Packings needed by unfinished runs of this study first, then runs whose packing is done.
+    static const std::string pick =
+        "SELECT id FROM ("
+        " SELECT p.id AS id, 0 AS pri, min(m.ordinal) AS ord FROM member m"
+        "  JOIN task r ON r.id = m.run_id JOIN task p ON p.id = r.packing_id"
+        "  WHERE m.study = ?1 AND r.status IN ('queued','interrupted')"
+        "    AND p.status IN ('queued','interrupted') GROUP BY p.id"
+        " UNION ALL"
+        " SELECT r.id, 1, m.ordinal FROM member m JOIN task r ON r.id = m.run_id"
+        "  JOIN task p ON p.id = r.packing_id"
+        "  WHERE m.study = ?1 AND r.status IN ('queued','interrupted') AND p.status = 'done'"
+        ") ORDER BY pri, ord LIMIT 1";
+    auto st = db_.prepare(pick);
+    st.bind(1, study);
+    if (!st.step()) return std::nullopt;
+    std::string id = st.text(0);
+    st.reset();
+    auto claim = db_.prepare(fmt::format(
+        "UPDATE task SET status = 'running', attempts = attempts + 1, owner_pid = ?2, "
+        "owner_start_ticks = ?3, owner_boot_id = ?4, owner_host = ?5, child_pid = NULL, "
+        "heartbeat_at = {0}, started_at = coalesce(started_at, {0}) "
+        "WHERE id = ?1 AND status IN ('queued','interrupted') "
+        "RETURNING kind, params, coalesce(packing_id, ''), attempts",
+        kNow));
+    claim.bind(1, id).bind(2, me.pid).bind(3, static_cast<std::int64_t>(me.start_ticks))
+        .bind(4, me.boot_id).bind(5, me.host);
+    if (!claim.step()) return std::nullopt;
+    ClaimedTask t;
+    t.id = id;
+    t.kind = claim.text(0) == "packing" ? TaskKind::packing : TaskKind::run;
+    t.params = claim.text(1);
+    t.packing_id = claim.text(2);
+    t.attempt = static_cast<int>(claim.int64(3));
+    claim.reset();
+    db_.prepare(fmt::format(
+                    "INSERT OR REPLACE INTO attempt(task_id, attempt, engine_pid, started_at) "
+                    "VALUES (?, ?, ?, {})",
+                    kNow))
+        .bind(1, id)
+        .bind(2, t.attempt)
+        .bind(3, me.pid)
+        .run();
+    return t;
+  });
+}
+
+void Store::set_child(const std::string& task_id, int child_pid, const Owner& me) {
+  db_.write([&] {
+    db_.prepare("UPDATE task SET child_pid = ? WHERE id = ? AND owner_pid = ?")
+        .bind(1, child_pid).bind(2, task_id).bind(3, me.pid).run();
+    db_.prepare("UPDATE attempt SET child_pid = ? WHERE task_id = ? AND ended_at IS NULL")
+        .bind(1, child_pid).bind(2, task_id).run();
+  });
+}
+
+void Store::heartbeat(const Owner& me, const std::vector<Progress>& progress) {
+  db_.write([&] {
+    db_.prepare(fmt::format("UPDATE task SET heartbeat_at = {} WHERE status = 'running' AND "
+                            "owner_pid = ? AND owner_boot_id = ?",
+                            kNow))
+        .bind(1, me.pid).bind(2, me.boot_id).run();
+    auto st = db_.prepare("UPDATE task SET progress_t_s = ?, progress_density = ?, "
+                          "progress_mean_z = ? WHERE id = ? AND owner_pid = ?");
+    for (const auto& p : progress)
+      st.bind(1, p.t_s).bind(2, p.density).bind(3, p.mean_z).bind(4, p.task_id).bind(5, me.pid).run();
+  });
+}
+
+void Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptOutcome& o,
+                           const std::vector<Sample>* samples, const Summary* summary,
+                           const ProvenanceInfo* prov, const std::string& artifact) {
+  db_.write([&] {
+    // Only the owner may close its claim (a takeover may have happened meanwhile).
+    auto own = db_.prepare("SELECT 1 FROM task WHERE id = ? AND status = 'running' AND owner_pid = ? "
+                           "AND owner_boot_id = ?");
+    own.bind(1, t.id).bind(2, me.pid).bind(3, me.boot_id);
+    if (!own.step()) return;
+    own.reset();
+    const bool failure = o.status == "failed" || o.status == "queued";
+    db_.prepare(fmt::format(
+                    "UPDATE attempt SET ended_at = {}, outcome = ?3, failure_class = ?4, "
+                    "failure_message = ?5, exit_code = ?6, term_signal = ?7, stderr_tail = ?8, "
+                    "resumed_from_step = ?9, wall_s = ?10, user_s = ?11, sys_s = ?12, "
+                    "peak_rss_kb = ?13, child_pid = ?14 WHERE task_id = ?1 AND attempt = ?2",
+                    kNow))
+        .bind(1, t.id).bind(2, t.attempt).bind(3, o.status == "queued" ? "failed" : o.status)
+        .bind(4, o.failure_class).bind(5, o.failure_message).bind(6, o.exit_code)
+        .bind(7, o.term_signal).bind(8, o.stderr_tail).bind(9, o.resumed_from_step)
+        .bind(10, o.wall_s).bind(11, o.user_s).bind(12, o.sys_s).bind(13, o.peak_rss_kb)
+        .bind(14, o.child_pid).run();
+    db_.prepare(fmt::format(
+                    "UPDATE task SET status = ?2, failures = failures + ?3, failure_class = ?4, "
+                    "failure_message = ?5, exit_code = ?6, term_signal = ?7, stderr_tail = ?8, "
+                    "owner_pid = NULL, owner_start_ticks = NULL, owner_boot_id = NULL, "
+                    "owner_host = NULL, child_pid = NULL, wall_s = wall_s + ?9, "
+                    "finished_at = CASE WHEN ?2 IN ('done','failed') THEN {} ELSE NULL END, "
+                    "artifact = coalesce(?10, artifact) WHERE id = ?1",
+                    kNow))
+        .bind(1, t.id).bind(2, o.status).bind(3, failure ? 1 : 0)
+        .bind(4, o.failure_class.empty() ? std::optional<std::string>() : o.failure_class)
+        .bind(5, o.failure_message.empty() ? std::optional<std::string>() : o.failure_message)
+        .bind(6, o.exit_code).bind(7, o.term_signal)
+        .bind(8, o.stderr_tail.empty() ? std::optional<std::string>() : o.stderr_tail)
+        .bind(9, o.wall_s)
+        .bind(10, artifact.empty() ? std::optional<std::string>() : artifact).run();
+
+    if (samples) {
+      // Idempotent: a run's curve is replaced as a whole, in this same transaction.
+      db_.prepare("DELETE FROM sample WHERE run_id = ?").bind(1, t.id).run();
+      auto ins = db_.prepare(
+          "INSERT INTO sample(run_id, seq, step, t_s, temperature_K, density, mean_z, box_m, "
+          "strain_rate_1_s, neck_ratio_mean, neck_ratio_sd, contacts, contacts_formed, "
+          "contacts_lost, solver_iterations, solver_residual, inertia_ratio, "
+          "out_of_range_fraction, wall_s, z_histogram) VALUES "
+          "(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+      long seq = 0;
+      for (const auto& s : *samples) {
+        nlohmann::json hist = s.z_histogram;
+        ins.bind(1, t.id).bind(2, seq++).bind(3, s.step).bind(4, s.t_s).bind(5, s.temperature_K)
+            .bind(6, s.density).bind(7, s.mean_z).bind(8, s.box_m).bind(9, s.strain_rate_1_s)
+            .bind(10, s.neck_ratio_mean).bind(11, s.neck_ratio_sd).bind(12, s.contacts)
+            .bind(13, s.contacts_formed).bind(14, s.contacts_lost).bind(15, s.solver_iterations)
+            .bind(16, s.solver_residual).bind(17, s.inertia_ratio)
+            .bind(18, s.out_of_range_fraction).bind(19, s.wall_s).bind(20, hist.dump()).run();
+      }
+    }
+    if (summary) {
+      const auto& m = *summary;
+      db_.prepare("INSERT OR REPLACE INTO run_summary VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)")
+          .bind(1, t.id).bind(2, m.time_to_density_s[0]).bind(3, m.time_to_density_s[1])
+          .bind(4, m.time_to_density_s[2]).bind(5, m.time_to_density_s[3])
+          .bind(6, m.final_density).bind(7, m.final_mean_z).bind(8, m.final_time_s)
+          .bind(9, m.steps)
+          .bind(10, m.failure == Failure::none ? std::optional<std::string>()
+                                               : to_string(m.failure))
+          .bind(11, m.failure_message.empty() ? std::optional<std::string>() : m.failure_message)
+          .bind(12, m.stop_reason).bind(13, m.out_of_range_fraction).bind(14, m.law_evaluations)
+          .bind(15, m.cg_iterations_total).bind(16, m.neighbor_rebuilds).run();
+    }
+    if (prov) {
+      const auto& p = *prov;
+      db_.prepare(fmt::format(
+                      "INSERT OR REPLACE INTO run_provenance(task_id, engine_version, "
+                      "model_version, git_describe, source_dir, compiler, build_flags, host, "
+                      "kernel, cpu_model, cpu_count, jobs, threads_per_run, seed, study, "
+                      "study_sha256, attempts, wall_s, user_s, sys_s, peak_rss_kb, "
+                      "sqlite_version, recorded_at) SELECT ?1,?2,?3,?4,?5,?6,?7,?8,?9,?10,?11,"
+                      "?12,?13,?14,?15,?16, count(*), total(wall_s), total(user_s), "
+                      "total(sys_s), max(peak_rss_kb), ?17, {} FROM attempt WHERE task_id = ?1",
+                      kNow))
+          .bind(1, t.id).bind(2, p.engine_version).bind(3, p.model_version)
+          .bind(4, p.git_describe).bind(5, p.source_dir).bind(6, p.compiler)
+          .bind(7, p.build_flags).bind(8, p.host).bind(9, p.kernel).bind(10, p.cpu_model)
+          .bind(11, p.cpu_count).bind(12, p.jobs).bind(13, p.threads_per_run).bind(14, p.seed)
+          .bind(15, p.study).bind(16, p.study_sha256).bind(17, p.sqlite_version).run();
+    }
+  });
+}
+
+int Store::fail_runs_of_packing(const std::string& packing_id, const std::string& message) {
+  return db_.write([&] {
+    db_.prepare(fmt::format(
+                    "UPDATE task SET status = 'failed', failure_class = 'packing_failed', "
+                    "failure_message = ?, finished_at = {} WHERE kind = 'run' AND "
+                    "packing_id = ? AND status IN ('queued','interrupted')",
+                    kNow))
+        .bind(1, message).bind(2, packing_id).run();
+    return static_cast<int>(db_.changes());
+  });
+}
+
+StatusCounts Store::counts(const std::string& study) {
+  StatusCounts c;
+  auto st = db_.prepare(
+      "SELECT t.status, count(*) FROM member m JOIN task t ON t.id = m.run_id WHERE m.study = ? "
+      "GROUP BY t.status");
+  st.bind(1, study);
+  while (st.step()) {
+    std::string s = st.text(0);
+    long n = static_cast<long>(st.int64(1));
+    c.total += n;
+    if (s == "done") c.done += n;
+    else if (s == "running") c.running += n;
+    else if (s == "failed") c.failed += n;
+    else if (s == "queued") c.queued += n;
+    else if (s == "interrupted") c.interrupted += n;
+  }
+  return c;
+}
+
+long Store::foreign_running(const std::string& study, const Owner& me) {
+  // Runs (or the packings of queued runs) of this study that another live engine is running.
+  auto st = db_.prepare(
+      "SELECT count(*) FROM member m JOIN task r ON r.id = m.run_id "
+      "LEFT JOIN task p ON p.id = r.packing_id WHERE m.study = ?1 AND "
+      "((r.status = 'running' AND NOT (r.owner_pid = ?2 AND r.owner_boot_id = ?3)) OR "
+      " (r.status IN ('queued','interrupted') AND p.status = 'running' AND "
+      "  NOT (p.owner_pid = ?2 AND p.owner_boot_id = ?3)))");
+  st.bind(1, study).bind(2, me.pid).bind(3, me.boot_id);
+  st.step();
+  return static_cast<long>(st.int64(0));
+}
+
+std::optional<std::string> Store::packing_artifact(const std::string& packing_id) {
+  auto st = db_.prepare("SELECT artifact FROM task WHERE id = ? AND status = 'done'");
+  st.bind(1, packing_id);
+  if (st.step() && !st.is_null(0)) return st.text(0);
+  return std::nullopt;
+}
+
+std::vector<std::string> Store::verify() {
+  std::vector<std::string> problems;
+  {
+    auto st = db_.prepare("PRAGMA integrity_check");
+    while (st.step())
+      if (st.text(0) != "ok") problems.push_back("integrity_check: " + st.text(0));
+  }
+  {
+    auto st = db_.prepare("PRAGMA foreign_key_check");
+    while (st.step()) problems.push_back("foreign_key_check: table " + st.text(0));
+  }
+  auto st = db_.prepare(
+      "SELECT t.id, (SELECT count(*) FROM sample s WHERE s.run_id = t.id), "
+      "(SELECT count(*) FROM run_summary s WHERE s.run_id = t.id), "
+      "(SELECT count(*) FROM run_provenance p WHERE p.task_id = t.id) "
+      "FROM task t WHERE t.kind = 'run' AND t.status = 'done'");
+  while (st.step()) {
+    if (st.int64(1) == 0) problems.push_back("run " + st.text(0) + " is done but has no curve");
+    if (st.int64(2) == 0) problems.push_back("run " + st.text(0) + " is done but has no summary");
+    if (st.int64(3) == 0) problems.push_back("run " + st.text(0) + " is done but has no provenance");
+  }
+  auto seq = db_.prepare(
+      "SELECT run_id FROM sample GROUP BY run_id HAVING max(seq) + 1 <> count(*)");
+  while (seq.step()) problems.push_back("run " + seq.text(0) + ": sample sequence has gaps");
+  auto mono = db_.prepare(
+      "SELECT DISTINCT a.run_id FROM sample a JOIN sample b ON b.run_id = a.run_id AND "
+      "b.seq = a.seq + 1 WHERE b.t_s < a.t_s");
+  while (mono.step()) problems.push_back("run " + mono.text(0) + ": sample times decrease");
+  return problems;
+}
+
+std::string status_text(const StatusCounts& c) {
+  return fmt::format("done {}/{}  running {}  failed {}  queued {}", c.done, c.total, c.running,
+                     c.failed, c.queued + c.interrupted);
+}
+
+}  // namespace sinter::campaign
