@@ -309,38 +309,6 @@ RelaxResult fire_relax(System& s, NeighborList& nl, const KernelParams& kp, doub
   return res;
 }
 
-// Random-move (Monte Carlo) shaking of spheres of radius scale * r: a move is accepted when it
-// brings the particle closer than scale (r_i + r_j) to no neighbour it was not already that close
-// to, and makes no existing overlap worse. Used where the soft growth starts to jam: like thermal
-// motion in a compression it spreads the gaps, which lets the growth go on and lowers Z.
-void mc_shake(System& s, NeighborList& nl, double scale, long sweeps, Rng& rng, double& step) {
-  for (long sweep = 0; sweep < sweeps; ++sweep) {
-    nl.ensure(s, scale, kSkin, 1);
-    long accepted = 0;
-    for (int i = 0; i < s.n; ++i) {
-      double d[3];
-      for (double& dk : d) dk = step * (2 * rng.uniform() - 1);
-      bool ok = true;
-      for (int e = nl.start[i]; e < nl.start[i + 1] && ok; ++e) {
-        const int j = nl.nbr[e];
-        double r2new = 0, r2old = 0;
-        for (int k = 0; k < 3; ++k) {
-          const double dd = s.x[3 * j + k] - s.x[3 * i + k] + s.L * nl.shift[3 * e + k];
-          r2old += dd * dd;
-          r2new += (dd - d[k]) * (dd - d[k]);
-        }
-        const double c = scale * (s.r[i] + s.r[j]);
-        ok = r2new >= c * c || r2new >= r2old;
-      }
-      if (!ok) continue;
-      ++accepted;
-      for (int k = 0; k < 3; ++k) s.x[3 * i + k] += d[k];
-    }
-    const double acc = static_cast<double>(accepted) / s.n;
-    step = std::clamp(step * (acc > 0.3 ? 1.1 : 0.9), 1e-5, 0.1);
-  }
-}
-
 // Step 1: random sequential placement of spheres of half radius, largest first.
 void place_half_radii(System& s, Rng& rng) {
   const double cell = s.rmax();  // >= sum of two half radii
@@ -548,30 +516,23 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   grow.eta = p.contact_eta;
   const double scale_target = 1 + p.growth_envelope;
   double scale = 0.5, g = 0.02;
-  long grow_iters = 0, mc_sweeps = 0;
-  bool shaking = false;  // switched on at the first sign of jamming
-  double mc_step = 0.02;
+  long grow_iters = 0;
   System saved = s;
   while (scale < scale_target) {
     const double next = std::min(scale_target, scale * (1 + g));
     grow.scale = next;
-    RelaxResult rr = fire_relax(s, nl, grow, 1e-3, shaking ? 2000 : 5000, threads);
+    RelaxResult rr = fire_relax(s, nl, grow, 1e-3, p.growth_relax_budget, threads);
     grow_iters += rr.iterations;
     report(2, grow_iters, 0, rr.last.max_overlap);
     if (rr.converged) {
       scale = next;
-      if (shaking) {
-        mc_shake(s, nl, scale, p.mc_sweeps_per_increment, rng, mc_step);
-        mc_sweeps += p.mc_sweeps_per_increment;
-      }
       saved = s;
       continue;
     }
-    s = saved;  // jammed at this increment: shake and retry smaller; stop when increments are tiny
+    s = saved;  // jammed at this increment: retry smaller, stop when the increments are tiny
     nl.xref.clear();
     g *= 0.5;
-    shaking = p.mc_sweeps_per_increment > 0;
-    if (g < p.min_growth_increment || mc_sweeps > p.max_mc_sweeps) break;
+    if (g < p.min_growth_increment) break;
   }
   if (scale < 1) {
     throw UnreachablePacking("packing: the growth step jammed at " + fmt_double(scale) +
@@ -588,9 +549,11 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   att.attraction = p.attraction_force;
   att.dashpot = 0.5;
   att.eta = p.contact_eta;
-  KernelParams rep;
-  rep.kind = Kernel::repel;
-  rep.eta = p.contact_eta;
+  // Overlap removal keeps a weak pull: without it the squeezed contacts spring open (at high
+  // density the removal then loses ~1 in Z); with it they settle at overlaps ~ hold / stiffness.
+  KernelParams rep = att;
+  rep.attraction = p.removal_hold_force;
+  rep.dashpot = 0;
   nl.xref.clear();
   std::fill(s.v.begin(), s.v.end(), 0.0);
 
@@ -636,8 +599,8 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
     const double z_now = trial_at(s);
     if (!accepted && z_now > z_goal)
       throw UnreachablePacking("packing: mean Z after growth is already " + fmt_double(z_now) + " > Z0 = " +
-                                   fmt_double(z_goal) + " at density " + fmt_double(p.density) +
-                                   "; closest Z reached: " + fmt_double(z_now),
+                                   fmt_double(z_goal) + " at density " + fmt_double(p.density) + " (growth jammed at " +
+                                   fmt_double(scale) + " of the radii); closest Z reached: " + fmt_double(z_now),
                                z_now);
   }
   // Snapshots near the goal, so that an overshoot can be undone by bisection over them.
@@ -660,7 +623,11 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
       z_max_seen = z;
       stall_since = it;
     }
-    if (it - stall_since > 20000) break;  // no growth of Z: the attraction has saturated
+    if (it - stall_since > 3000 && att.attraction < 8 * p.attraction_force) {
+      att.attraction *= 2;  // Z stalls: pull harder (the overlap removal undoes the extra squeeze)
+      stall_since = it;
+    }
+    if (it - stall_since > 20000) break;  // no growth of Z even at the strongest pull: saturated
     if (it % snap_every == 0 && z >= z_goal - 1) {
       if (ring.size() == ring_max) ring.erase(ring.begin());
       ring.push_back({z, s});
@@ -755,7 +722,6 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   m["size.r3_mean_cbrt_m"] = fmt_double(std::cbrt(sr3 / n));
   m["growth.final_scale"] = fmt_double(scale);
   m["iterations.growth"] = std::to_string(grow_iters);
-  m["iterations.growth_mc_sweeps"] = std::to_string(mc_sweeps);
   m["iterations.attraction"] = std::to_string(it);
   m["iterations.removal"] = std::to_string(removal_iters);
   m["removal_trials"] = std::to_string(trials);

@@ -34,12 +34,11 @@ struct PackingParams {
                                         // that gaps start wide and Z starts low
   double attraction_range = 0.25;       // step 3: attraction acts while r_ij < (1 + this)(r_i + r_j)
   double attraction_force = 1e-3;       // step 3: attraction magnitude
+  double removal_hold_force = 2e-5;     // overlap removal: weak attraction kept to hold contacts
   double step3_dt = 0.2;                // step 3 damped dynamics: time step (mass 1, stiffness 1)
   double step3_damping = 0.02;          // step 3: global viscous damping rate
-  long mc_sweeps_per_increment = 20;    // step 2: random-move sweeps after each increment once
-                                        // the growth starts to jam (0: none)
-  long max_mc_sweeps = 20000;           // step 2: budget of those sweeps
   double min_growth_increment = 1e-4;   // step 2: stop growing when increments fall below this
+  long growth_relax_budget = 5000;      // step 2: FIRE iterations per increment before it counts as jammed
   long max_iterations = 400000;         // step 3 budget before giving up (UnreachablePacking)
 };
 
