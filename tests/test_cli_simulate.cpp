@@ -1,0 +1,86 @@
+// `sinter simulate`: a run from files writes the CSV; bad input gives a clear error and writes nothing.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "sinter/configuration.hpp"
+#include "support/lattices.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int status;
+  std::string err;
+};
+
+Result run(const std::string& args) {
+  const std::string errfile = ::testing::TempDir() + "/sim_stderr.txt";
+  const std::string cmd = std::string(SINTER_BINARY) + " " + args + " 2>" + errfile;
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(errfile);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {rc, ss.str()};
+}
+
+class CliSimulate : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir = fs::path(::testing::TempDir()) / "cli_simulate";
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    sinter::write_configuration(sinter::test::sc_lattice(4, 75e-9, 2.0), (dir / "sc.sinp").string());
+    std::ofstream(dir / "params.json") << R"({"stop": {"density": 0.6}, "output": {"every_density": 0.01}})";
+  }
+  fs::path dir;
+};
+
+}  // namespace
+
+TEST_F(CliSimulate, WritesSampledObservables) {
+  const Result r = run("simulate --packing " + (dir / "sc.sinp").string() + " --params " +
+                       (dir / "params.json").string() + " --out " + (dir / "out.csv").string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::ifstream in(dir / "out.csv");
+  std::string header, line;
+  std::getline(in, header);
+  EXPECT_EQ(header.rfind("step,t_s,temperature_K,density,mean_z,", 0), 0u) << header;
+  int rows = 0;
+  double last_density = 0;
+  while (std::getline(in, line)) {
+    ++rows;
+    std::stringstream ss(line);
+    std::string cell;
+    for (int k = 0; k < 4; ++k) std::getline(ss, cell, ',');
+    last_density = std::stod(cell);
+  }
+  EXPECT_GE(rows, 5);
+  EXPECT_GE(last_density, 0.6);  // stopped at the requested density
+}
+
+TEST_F(CliSimulate, BadInputIsNamedAndWritesNothing) {
+  const std::string out = (dir / "never.csv").string();
+  Result r = run("simulate --packing " + (dir / "missing.sinp").string() + " --params " +
+                 (dir / "params.json").string() + " --out " + out);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.err.find("missing.sinp"), std::string::npos) << r.err;
+
+  std::ofstream(dir / "unknown.json") << R"({"stop": {"densty": 0.6}})";
+  r = run("simulate --packing " + (dir / "sc.sinp").string() + " --params " + (dir / "unknown.json").string() +
+          " --out " + out);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.err.find("densty"), std::string::npos) << r.err;
+
+  std::ofstream(dir / "corrupt.sinp") << "not a packing";
+  r = run("simulate --packing " + (dir / "corrupt.sinp").string() + " --params " +
+          (dir / "params.json").string() + " --out " + out);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.err.find("corrupt.sinp"), std::string::npos) << r.err;
+
+  EXPECT_FALSE(fs::exists(out));
+}
