@@ -370,20 +370,23 @@ void Engine::finish(Child& c, int status, const rusage& ru) {
     fs::remove(c.dir + "/result.json", ec);
     fs::remove(c.dir + "/progress.json", ec);
   }
+  std::string blocked;
   if (!is_run && o.status == "failed") {
     int n = store_.fail_runs_of_packing(c.task.id, o.failure_message + ": " + o.stderr_tail);
-    print_event(fmt::format("{} failed ({}): {} runs cannot start", what, o.failure_class, n));
+    blocked = fmt::format("; {} runs cannot start", n);
   }
+  std::string tail = o.stderr_tail;
+  while (!tail.empty() && (tail.back() == '\n' || tail.back() == ' ')) tail.pop_back();
+  if (tail.size() > 300) tail = "..." + tail.substr(tail.size() - 300);
   std::string line;
   if (o.status == "done")
     line = fmt::format("{} done in {}", what, fmt_duration(o.wall_s));
   else if (o.status == "interrupted")
     line = fmt::format("{} interrupted (checkpointed)", what);
   else
-    line = fmt::format("{} {} ({}: {}){}", what, o.status == "queued" ? "will be retried" : "failed",
-                       o.failure_class, o.failure_message,
-                       o.stderr_tail.empty() ? "" : "\n  stderr: " + o.stderr_tail.substr(
-                           o.stderr_tail.size() > 300 ? o.stderr_tail.size() - 300 : 0));
+    line = fmt::format("{} {} ({}: {}){}{}", what, o.status == "queued" ? "will be retried" : "failed",
+                       o.failure_class, o.failure_message, blocked,
+                       tail.empty() ? "" : "\n  stderr: " + tail);
   if (is_run || o.status != "done") print_event(line);
 }
 
