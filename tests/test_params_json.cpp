@@ -4,6 +4,7 @@
 
 #include <fstream>
 
+#include "../campaign/src/study_document.hpp"  // white box: the shipped params schema
 #include "sinter/campaign/study.hpp"
 
 using namespace sinter;
@@ -123,7 +124,7 @@ TEST(PackingJson, RoundTripAndErrors) {
     }
     return std::string();
   };
-  EXPECT_NE(msg(R"({"density": 0.8})").find("pack.json: /density: expected a relative density in (0, 0.74]"),
+  EXPECT_NE(msg(R"({"density": 0.8})").find("pack.json: /density: expected a relative density in (0, 0.74)"),
             std::string::npos);
   EXPECT_NE(msg(R"({"target_z": -1})").find("pack.json: /target_z: expected a coordination number in [1, 12]"),
             std::string::npos);
@@ -131,4 +132,32 @@ TEST(PackingJson, RoundTripAndErrors) {
             std::string::npos);
   EXPECT_NE(msg(R"({"nparticles": 3})").find("pack.json: /nparticles: expected one of the keys"),
             std::string::npos);
+}
+
+TEST(ParamsJson, StructSizesTripWireForNewFields) {
+  // A field added to params.hpp or PackingParams must also go into params_json.cpp (reader and
+  // to_json), studies/schema/*.json and, for SimulationParams, tests/golden/identity.py;
+  // otherwise two different runs could share one id. These sizes (x86-64, g++ 12) catch that.
+  EXPECT_EQ(sizeof(Material), 56u);
+  EXPECT_EQ(sizeof(ModelOptions), 64u);
+  EXPECT_EQ(sizeof(QuasiStaticOptions), 56u);
+  EXPECT_EQ(sizeof(StopCriteria), 24u);
+  EXPECT_EQ(sizeof(OutputOptions), 16u);
+  EXPECT_EQ(sizeof(TemperatureSegment), 32u);
+  EXPECT_EQ(sizeof(SimulationParams), 312u);
+  EXPECT_EQ(sizeof(PackingParams), 176u);
+}
+
+TEST(ParamsJson, ResolvedFormsPassTheShippedSchema) {
+  EXPECT_NO_THROW(detail::validate_against_schema(to_json(SimulationParams{}),
+                                                  "params.schema.json", "defaults"));
+  const json bad = json::parse(R"({"quasi_static": {"max_step_strain": 0.5}})");
+  try {
+    detail::validate_against_schema(bad, "params.schema.json", "bad.json");
+    FAIL() << "schema accepted max_step_strain 0.5";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.json: /quasi_static/max_step_strain: expected"),
+              std::string::npos)
+        << e.what();
+  }
 }

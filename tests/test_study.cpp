@@ -14,14 +14,15 @@
 using namespace sinter;
 using namespace sinter::campaign;
 using nlohmann::json;
+using ojson = nlohmann::ordered_json;  // study documents keep their key (axis) order
 
 namespace {
 
 const std::string kStudies = std::string(SINTER_TEST_DIR) + "/../studies/";
 
 // A small valid study; tests patch it.
-json mini() {
-  return json::parse(R"({
+ojson mini() {
+  return ojson::parse(R"({
     "name": "t", "seed": 3,
     "setups": {"a": {"n_particles": 100, "distribution": "mono", "density": 0.556},
                "b": {"n_particles": 100, "distribution": "lognormal", "density": 0.6,
@@ -30,7 +31,7 @@ json mini() {
     "base": {"stop": {"density": 0.8}}})");
 }
 
-Study load(const json& doc) { return load_study_text(doc.dump(2), "mini.json"); }
+Study load(const ojson& doc) { return load_study_text(doc.dump(2), "mini.json"); }
 
 std::string error_of(const std::string& text) {
   try {
@@ -40,7 +41,7 @@ std::string error_of(const std::string& text) {
   }
   return "";
 }
-std::string error_of(const json& doc) { return error_of(doc.dump(2)); }
+std::string error_of(const ojson& doc) { return error_of(doc.dump(2)); }
 
 std::set<std::string> run_ids(const Study& s) {
   std::set<std::string> ids;
@@ -114,14 +115,14 @@ TEST(Study, IdsIgnoreKeyOrderWhitespaceAndNumberSpelling) {
 
 TEST(Study, AddingAnAxisValueAddsExactlyTheNewRuns) {
   const Study before = load(mini());
-  json more = mini();
+  ojson more = mini();
   more["axes"]["z0"].push_back(5);
   const Study after = load(more);
   EXPECT_EQ(after.runs.size(), 12u);
   const auto old_ids = run_ids(before), new_ids = run_ids(after);
   EXPECT_TRUE(std::includes(new_ids.begin(), new_ids.end(), old_ids.begin(), old_ids.end()));
   // ... and so does a new generic axis whose first value is the default.
-  json axis = mini();
+  ojson axis = mini();
   axis["axes"]["quasi_static.max_step_strain"] = {1e-3, 3e-4};
   const auto axis_ids = run_ids(load(axis));
   EXPECT_EQ(axis_ids.size(), 16u);
@@ -129,13 +130,14 @@ TEST(Study, AddingAnAxisValueAddsExactlyTheNewRuns) {
 }
 
 TEST(Study, ZipExcludeReplicatesAndOverridesCount) {
-  json doc = mini();
+  ojson doc = mini();
   doc["axes"]["quasi_static.max_step_strain"] = {1e-3, 3e-4, 1e-4};
   doc["axes"]["quasi_static.max_dT_per_step_K"] = {2, 1, 0.5};
-  doc["zip"] = {{"quasi_static.max_step_strain", "quasi_static.max_dT_per_step_K"}};
+  doc["zip"] = ojson::array(
+      {ojson::array({"quasi_static.max_step_strain", "quasi_static.max_dT_per_step_K"})});
   EXPECT_EQ(load(doc).runs.size(), 2u * 2 * 2 * 3);  // zip: 3 pairs, not 9
 
-  doc["exclude"] = json::parse(R"([{"setup": "b", "z0": 4}])");
+  doc["exclude"] = ojson::parse(R"([{"setup": "b", "z0": 4}])");
   EXPECT_EQ(load(doc).runs.size(), 3u * 2 * 3);  // one of four (setup, z0) pairs gone
 
   doc["replicates"] = 3;
@@ -144,7 +146,7 @@ TEST(Study, ZipExcludeReplicatesAndOverridesCount) {
   EXPECT_EQ(rep.packings.size(), 3u * 3);  // replicates are new samples
   EXPECT_EQ(rep.axis_names.back(), "replicate");
 
-  doc["overrides"] = json::parse(
+  doc["overrides"] = ojson::parse(
       R"([{"when": {"setup": "a"}, "set": {"stop": {"time_s": 100}}},
           {"when": {"setup": "a", "replicate": 1}, "set": {"stop": {"time_s": 200}}}])");
   const Study ov = load(doc);
@@ -185,87 +187,87 @@ TEST(StudyErrors, MalformedJsonGivesFileLineAndColumn) {
   }
   std::filesystem::remove_all(dir);
   EXPECT_NE(msg.find(path + ": malformed JSON"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("line 3, column 22"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("line 3, column 21"), std::string::npos) << msg;
 }
 
 TEST(StudyErrors, EachClassOfBadInputNamesFileAndPointer) {
   struct Case {
     const char* what;
-    json doc;
+    ojson doc;
     std::vector<std::string> parts;
   };
   auto patched = [](auto&& f) {
-    json d = mini();
+    ojson d = mini();
     f(d);
     return d;
   };
   const std::vector<Case> cases = {
-      {"unknown key at depth", patched([](json& d) { d["base"]["quasi_static"]["cg_tol"] = 1; }),
-       {"mini.json: /base/quasi_static/cg_tol: expected", "cg_tol"}},
-      {"unknown top-level key", patched([](json& d) { d["axis"] = json::object(); }),
-       {"mini.json: ", "axis"}},
-      {"wrong type", patched([](json& d) { d["base"]["stop"]["density"] = "0.8"; }),
+      {"unknown key at depth", patched([](ojson& d) { d["base"]["quasi_static"]["cg_tol"] = 1; }),
+       {"mini.json: /base/quasi_static/cg_tol: expected one of the keys", "unknown key \"cg_tol\""}},
+      {"unknown top-level key", patched([](ojson& d) { d["axis"] = json::object(); }),
+       {"mini.json: /axis: expected one of the keys", "unknown key \"axis\""}},
+      {"wrong type", patched([](ojson& d) { d["base"]["stop"]["density"] = "0.8"; }),
        {"mini.json: /base/stop/density: expected", "got the string \"0.8\""}},
-      {"out of range", patched([](json& d) { d["base"]["material"]["dihedral_psi_deg"] = 120; }),
+      {"out of range", patched([](ojson& d) { d["base"]["material"]["dihedral_psi_deg"] = 120; }),
        {"mini.json: /base/material/dihedral_psi_deg: expected", "got the number 120"}},
-      {"impossible z0", patched([](json& d) { d["axes"]["z0"] = {4, -1}; }),
+      {"impossible z0", patched([](ojson& d) { d["axes"]["z0"] = {4, -1}; }),
        {"mini.json: /axes/z0/1: expected", "got the number -1"}},
-      {"z0 above 12", patched([](json& d) { d["axes"]["z0"] = {13}; }),
+      {"z0 above 12", patched([](ojson& d) { d["axes"]["z0"] = ojson::array({13}); }),
        {"mini.json: /axes/z0/0: expected", "got the number 13"}},
-      {"setup density", patched([](json& d) { d["setups"]["a"]["density"] = 0.8; }),
+      {"setup density", patched([](ojson& d) { d["setups"]["a"]["density"] = 0.8; }),
        {"mini.json: /setups/a/density: expected", "got the number 0.8"}},
-      {"sigma for mono", patched([](json& d) { d["setups"]["a"]["sigma_ln"] = 0.3; }),
+      {"sigma for mono", patched([](ojson& d) { d["setups"]["a"]["sigma_ln"] = 0.3; }),
        {"mini.json: /setups/a/sigma_ln: expected no sigma_ln for a mono-sized setup"}},
-      {"bad zip", patched([](json& d) {
+      {"bad zip", patched([](ojson& d) {
          d["axes"]["quasi_static.max_step_strain"] = {1e-3, 3e-4};
-         d["zip"] = {{"z0", "quasi_static.max_step_strain", "variant"}};
+         d["zip"] = ojson::array({ojson::array({"z0", "quasi_static.max_step_strain", "variant"})});
          d["axes"]["z0"] = {4, 5, 6};
        }),
        {"mini.json: /zip/0: expected axes of one length", "z0 has 3 values",
         "\"quasi_static.max_step_strain\" with 2"}},
-      {"zip of unknown axis", patched([](json& d) { d["zip"] = {{"z0", "zz"}}; }),
+      {"zip of unknown axis", patched([](ojson& d) { d["zip"] = ojson::array({ojson::array({"z0", "zz"})}); }),
        {"mini.json: /zip/0/1: expected the name of an axis (setup, z0, variant)", "\"zz\""}},
-      {"exclusion of unknown axis", patched([](json& d) { d["exclude"] = {{{"Z0", 4}}}; }),
+      {"exclusion of unknown axis", patched([](ojson& d) { d["exclude"] = ojson::parse(R"([{"Z0": 4}])"); }),
        {"mini.json: /exclude/0/Z0: expected the name of an axis"}},
-      {"exclusion of unknown value", patched([](json& d) { d["exclude"] = {{{"z0", 5}}}; }),
+      {"exclusion of unknown value", patched([](ojson& d) { d["exclude"] = ojson::parse(R"([{"z0": 5}])"); }),
        {"mini.json: /exclude/0/z0: expected one of the values of axis z0 (4, 6)",
         "got the number 5"}},
       {"override of unknown value",
-       patched([](json& d) {
-         d["overrides"] = {{{"when", {{"setup", "c"}}}, {"set", json::object()}}};
+       patched([](ojson& d) {
+         d["overrides"] = ojson::parse(R"([{"when": {"setup": "c"}, "set": {}}])");
        }),
        {"mini.json: /overrides/0/when/setup: expected one of the values of axis setup"}},
       {"override sets a bad value",
-       patched([](json& d) {
-         d["overrides"] = {{{"when", {{"setup", "a"}}}, {"set", {{"threads", -2}}}}};
+       patched([](ojson& d) {
+         d["overrides"] = ojson::parse(R"([{"when": {"setup": "a"}, "set": {"threads": -2}}])");
        }),
        {"mini.json: /overrides/0/set/threads: expected"}},
-      {"duplicate axis values", patched([](json& d) { d["axes"]["z0"] = {4, 6, 4.0}; }),
+      {"duplicate axis values", patched([](ojson& d) { d["axes"]["z0"] = {4, 6, 4.0}; }),
        {"mini.json: /axes/z0/2: expected each value once"}},
-      {"unknown setup", patched([](json& d) { d["axes"]["setup"] = {"a", "c"}; }),
+      {"unknown setup", patched([](ojson& d) { d["axes"]["setup"] = {"a", "c"}; }),
        {"mini.json: /axes/setup/1: expected the name of a setup (\"a\", \"b\")"}},
-      {"unknown axis path", patched([](json& d) { d["axes"]["quasi_static.step"] = {1}; }),
+      {"unknown axis path", patched([](ojson& d) { d["axes"]["quasi_static.step"] = {1}; }),
        {"mini.json: /axes/quasi_static.step: expected an axis", "no parameter \"step\""}},
       {"bad generic axis value",
-       patched([](json& d) { d["axes"]["quasi_static.max_step_strain"] = {1e-3, 0.5}; }),
+       patched([](ojson& d) { d["axes"]["quasi_static.max_step_strain"] = {1e-3, 0.5}; }),
        {"mini.json: /axes/quasi_static.max_step_strain/1: expected a number in (0, 0.1]"}},
-      {"threads axis", patched([](json& d) { d["axes"]["threads"] = {1, 2}; }),
+      {"threads axis", patched([](ojson& d) { d["axes"]["threads"] = {1, 2}; }),
        {"mini.json: /axes/threads: expected an axis that changes what a run computes"}},
-      {"empty expansion", patched([](json& d) { d["exclude"] = {{{"z0", 4}}, {{"z0", 6}}}; }),
+      {"empty expansion", patched([](ojson& d) { d["exclude"] = ojson::parse(R"([{"z0": 4}, {"z0": 6}])"); }),
        {"mini.json: /exclude: expected a study with at least one run"}},
       {"overrides collapse an axis",
-       patched([](json& d) {
+       patched([](ojson& d) {
          d["axes"]["quasi_static.integrator"] = {"euler", "heun"};
-         d["overrides"] = {{{"when", {{"setup", "a"}}},
-                            {"set", {{"quasi_static", {{"integrator", "euler"}}}}}}};
+         d["overrides"] = ojson::parse(
+             R"([{"when": {"setup": "a"}, "set": {"quasi_static": {"integrator": "euler"}}}])");
        }),
        {"mini.json: /axes: expected runs with distinct parameters"}},
-      {"stop below green density", patched([](json& d) { d["base"]["stop"]["density"] = 0.58; }),
+      {"stop below green density", patched([](ojson& d) { d["base"]["stop"]["density"] = 0.58; }),
        {"mini.json: run {\"setup\":\"b\",\"variant\":\"variable_z\",\"z0\":4}: /stop/density",
         "green density 0.6 of setup b"}},
-      {"schema: missing z0 axis", patched([](json& d) { d["axes"].erase("z0"); }),
-       {"mini.json: /axes: expected what study.schema.json allows", "z0"}},
-      {"schema: bad name", patched([](json& d) { d["name"] = "a b"; }),
+      {"schema: missing z0 axis", patched([](ojson& d) { d["axes"].erase("z0"); }),
+       {"mini.json: /axes: expected the required key \"z0\", got an object without it"}},
+      {"schema: bad name", patched([](ojson& d) { d["name"] = "a b"; }),
        {"mini.json: /name: expected what study.schema.json allows"}},
   };
   for (const auto& c : cases) {

@@ -83,6 +83,9 @@ class ObjectReader {
   std::vector<std::string> order_;  // known keys in the order asked, for the message
 };
 
+// Keys of the study's "packing" section: PackingParams keys common to all setups.
+std::vector<std::string> packing_common_keys();
+
 // Enum <-> name tables shared by reader and writer.
 template <class E>
 const char* enum_name(E v, std::initializer_list<std::pair<const char*, E>> names) {

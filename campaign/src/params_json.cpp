@@ -39,7 +39,12 @@ constexpr Range kEta{1, 1.2, false, false, "a contact criterion in [1, 1.2]"};
 constexpr Range kZ{1, 12, false, false, "a coordination number in [1, 12]"};
 constexpr Range kStrain{0, 0.1, true, false, "a number in (0, 0.1]"};
 constexpr Range kStopDensity{0, 1, false, true, "a density in [0, 1) (0: off)"};
-constexpr Range kPackingDensity{0, 0.74, true, false, "a relative density in (0, 0.74]"};
+constexpr Range kPackingDensity{0, 0.74, true, true, "a relative density in (0, 0.74)"};
+constexpr Range kSigmaLn{0, 2, false, true, "a number in [0, 2)"};
+constexpr Range kTruncation{0, 10, true, false, "a number in (0, 10]"};
+constexpr Range kEnvelope{0, 0.5, false, true, "a number in [0, 0.5)"};
+constexpr Range kAttractionRange{0, 2, false, false, "a number in [contact_eta - 1, 2]"};
+constexpr Range kAttractionForce{0, 0.1, true, true, "a number in (0, 0.1)"};
 constexpr Range kFraction{0, 1, false, false, "a number in [0, 1]"};
 constexpr Range kCelsius{-kZeroCelsius_K, detail::kInf, true, true,
                          "a temperature in degrees C above absolute zero (> -273.15)"};
@@ -273,6 +278,42 @@ json to_json(const SimulationParams& p) {
       {"sort_every_rebuilds", p.sort_every_rebuilds}};
 }
 
+namespace {
+// The generator's protocol knobs (packing_generator.hpp), in one table for reader, writer and
+// the study's "packing" section: a knob added there is one line here.
+struct DoubleKnob {
+  const char* key;
+  double PackingParams::*member;
+  Range range;
+};
+struct LongKnob {
+  const char* key;
+  long PackingParams::*member;
+  long lo, hi;
+};
+const DoubleKnob kDoubleKnobs[] = {
+    {"growth_envelope", &PackingParams::growth_envelope, kEnvelope},
+    {"attraction_range", &PackingParams::attraction_range, kAttractionRange},
+    {"attraction_force", &PackingParams::attraction_force, kAttractionForce},
+    {"removal_hold_force", &PackingParams::removal_hold_force, detail::kNonNegative},
+    {"step3_dt", &PackingParams::step3_dt, detail::kPositive},
+    {"step3_damping", &PackingParams::step3_damping, detail::kNonNegative},
+    {"min_growth_increment", &PackingParams::min_growth_increment, detail::kPositive},
+};
+const LongKnob kLongKnobs[] = {
+    {"growth_relax_budget", &PackingParams::growth_relax_budget, 1, kMaxExactInteger},
+    {"max_iterations", &PackingParams::max_iterations, 1, kMaxExactInteger},
+};
+}  // namespace
+
+std::vector<std::string> detail::packing_common_keys() {
+  std::vector<std::string> keys{"contact_eta", "density_tolerance", "z_tolerance",
+                                "max_overlap_fraction", "threads"};
+  for (const auto& k : kDoubleKnobs) keys.push_back(k.key);
+  for (const auto& k : kLongKnobs) keys.push_back(k.key);
+  return keys;
+}
+
 PackingParams packing_params_from_json(const json& j, const std::string& where) {
   PackingParams p;
   ObjectReader r(j, where, "");
@@ -281,8 +322,8 @@ PackingParams packing_params_from_json(const json& j, const std::string& where) 
   r.number("target_z", p.target_z, kZ);
   r.enumeration("distribution", p.distribution, kDistributions);
   r.number("median_radius_m", p.median_radius_m, detail::kPositive);
-  r.number("sigma_ln", p.sigma_ln, detail::kNonNegative);
-  r.number("truncation_sigma", p.truncation_sigma, detail::kPositive);
+  r.number("sigma_ln", p.sigma_ln, kSigmaLn);
+  r.number("truncation_sigma", p.truncation_sigma, kTruncation);
   r.number("contact_eta", p.contact_eta, kEta);
   long seed = static_cast<long>(p.seed);
   r.integer("seed", seed, 0, kMaxExactInteger - 1);  // seeds stay exact under the number policy
@@ -291,24 +332,38 @@ PackingParams packing_params_from_json(const json& j, const std::string& where) 
   r.number("density_tolerance", p.density_tolerance, detail::kPositive);
   r.number("z_tolerance", p.z_tolerance, detail::kPositive);
   r.number("max_overlap_fraction", p.max_overlap_fraction, detail::kUnit);
+  for (const auto& k : kDoubleKnobs) r.number(k.key, p.*k.member, k.range);
+  for (const auto& k : kLongKnobs) r.integer(k.key, p.*k.member, k.lo, k.hi);
   r.finish();
+  if (p.distribution == SizeDistribution::lognormal && p.sigma_ln <= 0)
+    fail(where, "/sigma_ln", "a spread > 0 for a lognormal distribution", json(p.sigma_ln));
+  if (p.attraction_range < p.contact_eta - 1)
+    fail(where, "/attraction_range", kAttractionRange.text, json(p.attraction_range));
+  try {
+    validate_packing_params(p);  // the generator's own rules, so that none fails only at run time
+  } catch (const InputError& e) {
+    throw InputError(where + ": " + e.what());
+  }
   return p;
 }
 
 json to_json(const PackingParams& p) {
-  return {{"n_particles", p.n_particles},
-          {"density", p.density},
-          {"target_z", p.target_z},
-          {"distribution", detail::enum_name(p.distribution, kDistributions)},
-          {"median_radius_m", p.median_radius_m},
-          {"sigma_ln", p.sigma_ln},
-          {"truncation_sigma", p.truncation_sigma},
-          {"contact_eta", p.contact_eta},
-          {"seed", p.seed},
-          {"threads", p.threads},
-          {"density_tolerance", p.density_tolerance},
-          {"z_tolerance", p.z_tolerance},
-          {"max_overlap_fraction", p.max_overlap_fraction}};
+  json j = {{"n_particles", p.n_particles},
+            {"density", p.density},
+            {"target_z", p.target_z},
+            {"distribution", detail::enum_name(p.distribution, kDistributions)},
+            {"median_radius_m", p.median_radius_m},
+            {"sigma_ln", p.sigma_ln},
+            {"truncation_sigma", p.truncation_sigma},
+            {"contact_eta", p.contact_eta},
+            {"seed", p.seed},
+            {"threads", p.threads},
+            {"density_tolerance", p.density_tolerance},
+            {"z_tolerance", p.z_tolerance},
+            {"max_overlap_fraction", p.max_overlap_fraction}};
+  for (const auto& k : kDoubleKnobs) j[k.key] = p.*k.member;
+  for (const auto& k : kLongKnobs) j[k.key] = p.*k.member;
+  return j;
 }
 
 }  // namespace sinter::campaign

@@ -144,9 +144,8 @@ class StudyBuilder {
     if (const json* p = doc.contains("packing") ? &doc["packing"] : nullptr) {
       ObjectReader pr(*p, where_, "/packing");
       json mirror = json::object();
-      for (const char* k :
-           {"contact_eta", "density_tolerance", "z_tolerance", "max_overlap_fraction", "threads"})
-        if (const json* v = pr.raw(k)) mirror[k] = *v;
+      for (const auto& k : detail::packing_common_keys())
+        if (const json* v = pr.raw(k.c_str())) mirror[k] = *v;
       pr.finish();
       packing_common_ = reread_packing(mirror, "/packing");
     }
@@ -183,9 +182,6 @@ class StudyBuilder {
             fail(where_, pointer_append(at, k),
                  "no " + std::string(k) + " for a mono-sized setup (it applies to \"lognormal\")",
                  v[k]);
-      if (p.distribution == SizeDistribution::lognormal && p.sigma_ln <= 0)
-        fail(where_, pointer_append(at, "sigma_ln"), "a spread > 0 for a lognormal setup",
-             json(p.sigma_ln));
       setups_.emplace_back(name, p);
     }
   }

@@ -97,8 +97,11 @@ nlohmann::ordered_json parse_json_text(const std::string& text, const std::strin
   };
   auto callback = [&](int, ev event, nlohmann::ordered_json& parsed) {
     switch (event) {
-      case ev::object_start: stack.push_back({}); break;
-      case ev::array_start: stack.push_back({true}); break;
+      case ev::object_start: stack.emplace_back(); break;
+      case ev::array_start:
+        stack.emplace_back();
+        stack.back().array = true;
+        break;
       case ev::key: {
         auto& f = stack.back();
         f.key = parsed.get<std::string>();
@@ -151,11 +154,24 @@ void validate_against_schema(const nlohmann::json& doc, const std::string& schem
       have = true;
     }
   }
-  const std::string pointer = context_pointer(best.context);
+  std::string pointer = context_pointer(best.context);
   const nlohmann::json* value = at_pointer(doc, pointer);
-  throw JsonError(where, pointer,
-                  "expected what " + schema_file + " allows (" + best.description + "), got " +
-                      (value ? describe(*value) : std::string("nothing")));
+  const std::string got = value ? describe(*value) : std::string("nothing");
+  const std::string& d = best.description;
+  // valijson's wording for the two commonest mistakes, turned into "expected ..., got ...".
+  const std::string unknown = "'properties' or 'additionalProperties' constraints: '";
+  const std::string required = "required property '";
+  if (auto at = d.find(unknown); at != std::string::npos && d.size() >= at + unknown.size() + 2) {
+    const std::string key = d.substr(at + unknown.size(), d.size() - at - unknown.size() - 2);
+    throw JsonError(where, pointer_append(pointer, key),
+                    "expected one of the keys " + schema_file + " allows here, got the unknown key \"" +
+                        key + "\"");
+  }
+  if (auto at = d.find(required); at != std::string::npos && d.size() >= at + required.size() + 2) {
+    const std::string key = d.substr(at + required.size(), d.size() - at - required.size() - 2);
+    throw JsonError(where, pointer, "expected the required key \"" + key + "\", got " + got + " without it");
+  }
+  throw JsonError(where, pointer, "expected what " + schema_file + " allows (" + d + "), got " + got);
 }
 
 }  // namespace sinter::campaign::detail

@@ -65,7 +65,7 @@ defaults = {
                                                   {"hold_s": 0}]},
     "scheme": "quasi_static",
     "quasi_static": {"max_step_strain": 1e-3, "max_dT_per_step_K": 2, "cg_tolerance": 1e-8,
-                     "cg_max_iterations": 2000, "background_drag": 1e-9, "integrator": "euler",
+                     "cg_max_iterations": 10000, "background_drag": 1e-9, "integrator": "euler",
                      "max_dt_s": 60},
     "applied_pressure_Pa": 0,
     "stop": {"density": 0.9, "time_s": 0, "steps": 0},

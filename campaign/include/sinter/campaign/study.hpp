@@ -1,6 +1,6 @@
 #pragma once
 // Studies: a JSON file validated against studies/schema/study.schema.json and expanded into runs.
-// The layout of study and params JSON is documented in studies/README.md.
+// The layout of study and params JSON: studies/schema/{study,params}.schema.json.
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
