@@ -248,7 +248,8 @@ void Engine::signal_all(int sig, Reason why) {
 void Engine::enforce_timeouts() {
   auto now = clock_type::now();
   for (auto& [pid, c] : children_) {
-    if (!c.term_sent && o_.timeout_s > 0 &&
+    // Runs only: a packing has no checkpoint, so a retry after a timeout could never progress.
+    if (!c.term_sent && o_.timeout_s > 0 && c.task.kind == TaskKind::run &&
         std::chrono::duration<double>(now - c.started).count() > o_.timeout_s) {
       killpg(pid, SIGTERM);  // the run checkpoints first
       c.reason = Reason::timeout;

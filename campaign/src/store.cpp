@@ -301,7 +301,8 @@ Db Db::open(const std::string& path, OpenMode mode) {
     throw InputError(fmt::format("{}: is a directory, expected an SQLite database file", path));
   fs::path dir = fs::absolute(path).parent_path();
   if (!fs::is_directory(dir, ec))
-    throw InputError(fmt::format("{}: directory {} does not exist", path, dir.string()));
+    throw InputError(fmt::format("{}: {} {}", path, dir.string(),
+                                 fs::exists(dir, ec) ? "is not a directory" : "does not exist"));
 
   struct statfs sfs{};
   if (statfs(dir.c_str(), &sfs) == 0) {

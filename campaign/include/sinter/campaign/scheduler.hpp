@@ -15,7 +15,7 @@ struct CampaignOptions {
   std::string workdir;        // empty: the one recorded in the db, else <db without .db>.work
   int jobs = 0;               // 0: hardware threads / threads_per_run
   int threads_per_run = 1;
-  double timeout_s = 0;       // per attempt; 0: none. On timeout the process group gets SIGTERM
+  double timeout_s = 0;       // per run attempt (not packings); 0: none. On timeout the process group gets SIGTERM
                               // (checkpoint), then SIGKILL after kill_grace_s.
   double checkpoint_s = 30;   // children checkpoint this often
   double kill_grace_s = 20;

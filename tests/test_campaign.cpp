@@ -1,0 +1,171 @@
+// The `sinter campaign` CLI end to end on tiny real campaigns: bad input changes nothing, readers
+// during a campaign, two engines on one db, timeouts resumed from checkpoints, query/export/plot.
+#include <atomic>
+
+#include "sinter/campaign/store.hpp"
+#include "test_campaign_util.hpp"
+
+using namespace sinter::campaign;
+using namespace sinter::campaign::testing;
+
+namespace {
+
+void expect_error_naming(const Result& r, const std::string& path) {
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find(path), std::string::npos) << "error does not name " << path << ":\n" << r.err;
+}
+
+}  // namespace
+
+TEST(CampaignCli, MalformedStudyOrUnknownKeyChangesNothing) {
+  TempDir t("badstudy");
+  const std::string broken = t.file("broken.json"), unknown = t.file("unknown.json");
+  write_text(broken, "{\"name\": \"x\", \"setups\": {");
+  std::string doc = tiny_study_json("u");
+  doc.insert(doc.rfind('}'), ", \"surprise\": 1");
+  write_text(unknown, doc);
+  const auto before = listing(t.path);
+  for (const auto& study : {broken, unknown}) {
+    auto r = run_sinter({"campaign", "run", study, "--db", t.file("x.db")}, t.path.parent_path());
+    expect_error_naming(r, study);
+    auto p = run_sinter({"campaign", "plan", study}, t.path.parent_path());
+    expect_error_naming(p, study);
+  }
+  auto u = run_sinter({"campaign", "plan", unknown}, t.path.parent_path());
+  EXPECT_NE(u.err.find("surprise"), std::string::npos) << u.err;
+  EXPECT_EQ(listing(t.path), before);
+  EXPECT_FALSE(fs::exists(t.file("x.db")));
+}
+
+TEST(CampaignCli, UnwritableOrCorruptDbGivesAClearErrorAndChangesNothing) {
+  TempDir t("baddb");
+  const std::string study = t.file("s.json");
+  write_text(study, tiny_study_json("s"));
+  write_text(t.file("plain.txt"), "a file, not a directory");
+  const std::string text_db = t.file("text.db"), binary_db = t.file("binary.db");
+  write_text(text_db, std::string(200, 'x') + "\nnot an SQLite file\n");
+  {
+    std::string junk(8192, '\0');
+    for (std::size_t k = 0; k < junk.size(); ++k) junk[k] = static_cast<char>((k * 2654435761u) >> 13);
+    std::ofstream(binary_db, std::ios::binary) << junk;
+  }
+  const auto before = listing(t.path);
+  const std::string under_file = t.file("plain.txt") + "/c.db";
+  expect_error_naming(run_sinter({"campaign", "run", study, "--db", under_file}, t.path.parent_path()),
+                      under_file);
+  for (const auto& db : {text_db, binary_db}) {
+    expect_error_naming(run_sinter({"campaign", "run", study, "--db", db}, t.path.parent_path()), db);
+    expect_error_naming(run_sinter({"campaign", "status", "--db", db}, t.path.parent_path()), db);
+    expect_error_naming(run_sinter({"campaign", "verify", "--db", db}, t.path.parent_path()), db);
+    expect_error_naming(run_sinter({"query", db, "SELECT 1"}, t.path.parent_path()), db);
+    expect_error_naming(run_sinter({"export", db, "--format", "csv", "--out", t.file("csv")}, t.path.parent_path()), db);
+    expect_error_naming(run_sinter({"plot", db, "--out", t.file("fig")}, t.path.parent_path()), db);
+  }
+  expect_error_naming(run_sinter({"query", t.file("missing.db"), "SELECT 1"}, t.path.parent_path()),
+                      t.file("missing.db"));
+  EXPECT_EQ(listing(t.path), before);
+}
+
+// Readers (the CLI and a direct read-only connection) query all along a campaign: no reader
+// errors, the engine finishes normally.
+TEST(CampaignCli, ReadersDuringACampaignNeverFailAndNeverBreakTheWriter) {
+  TempDir t("readers");
+  const std::string study = t.file("r.json"), db = t.file("r.db");
+  write_text(study, tiny_study_json("r", 1, 0.84));
+  pid_t engine = spawn_sinter({"campaign", "run", study, "--db", db, "--jobs", "2", "--checkpoint-s", "0.2"},
+                              t.file("out.txt"), t.file("err.txt"));
+  int status = 0, cli_reads = 0, direct_reads = 0;
+  bool ended = false;
+  while (!ended) {
+    ended = waitpid(engine, &status, WNOHANG) == engine;
+    if (!fs::exists(db)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      continue;
+    }
+    try {
+      Db ro = Db::open(db, OpenMode::read_only);
+      ro.read([&] {
+        // Sample counts always match the runs recorded done (one transaction per run).
+        EXPECT_EQ(scalar(ro, "SELECT count(*) FROM runs r WHERE status = 'done' AND NOT EXISTS "
+                             "(SELECT 1 FROM curves c WHERE c.run_id = r.run_id)"), 0);
+      });
+      ++direct_reads;
+    } catch (const sinter::InputError& e) {
+      // Only before the schema exists (the very first moments).
+      EXPECT_NE(std::string(e.what()).find("empty database"), std::string::npos) << e.what();
+    }
+    auto q = run_sinter({"query", db, "SELECT status, count(*) FROM runs GROUP BY status"}, t.path);
+    auto s = run_sinter({"campaign", "status", "--db", db}, t.path);
+    if (q.exit_code == 0 && s.exit_code == 0) cli_reads += 2;
+    else if (q.err.find("empty database") == std::string::npos && s.err.find("no study") == std::string::npos)
+      ADD_FAILURE() << "reader failed during the campaign:\n" << q.err << s.err;
+  }
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << slurp(t.file("err.txt"));
+  EXPECT_GT(cli_reads, 4);
+  EXPECT_GT(direct_reads, 2);
+  expect_campaign_complete(db, t.path / "r.work", 4);
+}
+
+// Two engines started at once on one db share the work; no run is computed twice.
+TEST(CampaignCli, TwoEnginesOnOneDbNeverRunTheSameRunTwice) {
+  TempDir t("two");
+  const std::string study = t.file("two.json"), db = t.file("two.db");
+  write_text(study, tiny_study_json("two", 2, 0.80));
+  std::vector<std::string> args{"campaign", "run", study, "--db", db, "--jobs", "1", "--checkpoint-s", "0.3"};
+  pid_t a = spawn_sinter(args, t.file("a.out"), t.file("a.err"));
+  pid_t b = spawn_sinter(args, t.file("b.out"), t.file("b.err"));
+  int sa = wait_status(a), sb = wait_status(b);
+  EXPECT_TRUE(WIFEXITED(sa) && WEXITSTATUS(sa) == 0) << slurp(t.file("a.err"));
+  EXPECT_TRUE(WIFEXITED(sb) && WEXITSTATUS(sb) == 0) << slurp(t.file("b.err"));
+  expect_campaign_complete(db, t.path / "two.work", 8);
+  Db ro = Db::open(db, OpenMode::read_only);
+  // Every task (runs and packings) was started exactly once: claims are exclusive.
+  EXPECT_EQ(scalar(ro, "SELECT count(*) FROM attempts"), 8 + 4);
+  EXPECT_EQ(scalar(ro, "SELECT count(DISTINCT engine_pid) FROM attempts"), 2);
+
+  // The results through query, export and plot.
+  auto q = run_sinter({"query", db, "SELECT z0, variant, count(*) FROM runs GROUP BY 1, 2 ORDER BY 1, 2", "--csv"}, t.path);
+  ASSERT_EQ(q.exit_code, 0) << q.err;
+  EXPECT_EQ(q.out, "z0,variant,count(*)\n4,constant_z8,2\n4,variable_z,2\n5,constant_z8,2\n5,variable_z,2\n");
+  auto e = run_sinter({"export", db, "--format", "csv", "--out", t.file("csv")}, t.path);
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  auto lines = [](const std::string& p) {
+    std::ifstream f(p);
+    long n = 0;
+    for (std::string l; std::getline(f, l);) ++n;
+    return n;
+  };
+  EXPECT_EQ(lines(t.file("csv/runs.csv")), 1 + 8);
+  EXPECT_EQ(lines(t.file("csv/summaries.csv")), 1 + 8);
+  EXPECT_EQ(lines(t.file("csv/curves.csv")), 1 + scalar(ro, "SELECT count(*) FROM curves"));
+  auto p = run_sinter({"plot", db, "--out", t.file("fig")}, t.path);
+  ASSERT_EQ(p.exit_code, 0) << p.err;
+  for (const char* f : {"fig/two_density_vs_time.png", "fig/two_mean_z_vs_density.png"}) {
+    std::string png = slurp(t.file(f));
+    ASSERT_GT(png.size(), 1000u) << f;
+    EXPECT_EQ(png.substr(1, 3), "PNG") << f;
+  }
+  auto v = run_sinter({"campaign", "verify", "--db", db}, t.path);
+  EXPECT_EQ(v.exit_code, 0) << v.out << v.err;
+  EXPECT_NE(v.out.find("ok"), std::string::npos);
+}
+
+// A per-attempt timeout stops the process group (SIGTERM, checkpoint); timeouts are retryable,
+// so each retry continues from the checkpoint until the run is done.
+TEST(CampaignCli, TimedOutRunsAreRetriedFromTheirCheckpoint) {
+  TempDir t("timeout");
+  const std::string study = t.file("to.json"), db = t.file("to.db");
+  write_text(study, tiny_study_json("to", 1, 0.88));
+  auto r = run_sinter({"campaign", "run", study, "--db", db, "--jobs", "2", "--checkpoint-s", "0.1",
+                       "--timeout-s", "0.5", "--max-attempts", "200", "--quiet"}, t.path);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  int resumes = 0;
+  expect_campaign_complete(db, t.path / "to.work", 4, &resumes);
+  Db ro = Db::open(db, OpenMode::read_only);
+  const auto timeouts = scalar(ro, "SELECT count(*) FROM attempts WHERE failure_class = 'timeout'");
+  EXPECT_GT(timeouts, 0);
+  // Each timed-out attempt that got past its first checkpoint is followed by one resume.
+  EXPECT_GT(resumes, 0);
+  EXPECT_LE(resumes, timeouts);
+}
