@@ -257,7 +257,54 @@ void BM_Solve(benchmark::State& st) {
   if (!rep.converged) st.SetLabel("not converged");
 }
 
-// Args: cells, Z, threads, kind. Steps of one Simulation (after 2 untimed steps: list build, cold solve).
+// Eigen's preconditioned CG loop (ConjugateGradient.h, same stopping test |r|^2 < tol^2 |b|^2),
+// written on raw buffers: no per-iteration allocation or copy of the operand, unlike the Eigen
+// glue in quasi_static.cpp (KOperator copies q, SystemPreconditioner copies r). Prototype.
+int proto_pcg(const QuasiStaticSystem& sys, Eigen::VectorXd& x, double tol, int max_it) {
+  const Eigen::Index n = sys.dofs();
+  const Eigen::VectorXd& b = sys.rhs();
+  Eigen::VectorXd r(n), z(n), p(n), t(n);
+  sys.apply(x.data(), t.data());
+  r = b - t;
+  const double rhs2 = b.squaredNorm(), thr = tol * tol * rhs2;
+  if (r.squaredNorm() < thr) return 0;
+  sys.precondition(r.data(), p.data());
+  double abs_new = r.dot(p);
+  int it = 0;
+  while (it < max_it) {
+    sys.apply(p.data(), t.data());
+    const double alpha = abs_new / p.dot(t);
+    x += alpha * p;
+    r -= alpha * t;
+    ++it;
+    if (r.squaredNorm() < thr) break;
+    sys.precondition(r.data(), z.data());
+    const double abs_old = abs_new;
+    abs_new = r.dot(z);
+    p = z + (abs_new / abs_old) * p;
+  }
+  return it;
+}
+
+// Args as BM_Solve: the prototype CG loop (cold start only; iterations must equal BM_Solve's).
+void BM_SolveProto(benchmark::State& st) {
+  const SolveState& s = solve_state(st.range(0), st.range(3), st.range(4));
+  const Preconditioner pc = st.range(1) ? Preconditioner::jacobi : Preconditioner::block_jacobi;
+  QuasiStaticSystem sys;
+  assemble(sys, s.fx, pc, 1);
+  int iters = 0;
+  for (auto _ : st) {
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(sys.dofs());
+    iters = proto_pcg(sys, q, SimulationParams{}.quasi_static.cg_tolerance, 20000);
+    benchmark::DoNotOptimize(q.data());
+  }
+  label(st, s.fx);
+  st.counters["cg_iters"] = iters;
+  st.counters["s_per_cg_iter"] = benchmark::Counter(std::max(1, iters), kPerItem);
+}
+
+// Args: cells, Z, threads, kind. Steps of one Simulation (after 2 untimed steps: list build, cold
+// solve); each repetition starts a fresh Simulation, so every repetition times steps 3-5.
 void BM_Step(benchmark::State& st) {
   const Fixture& fx = fixture(st.range(0), st.range(1), 0, st.range(3));
   Simulation sim(fx.config, sim_params(st.range(2)));
@@ -285,6 +332,7 @@ void OpArgs(benchmark::internal::Benchmark* b, bool wall) {
         for (int order : {0, 1}) b->Args({cells, z, threads, order, 0, 0});
   for (int kind : {1, 2})  // generated packings: Z = 6 only (Z = 10 is beyond the generator)
     for (int order : {0, 1}) b->Args({14, 6, 1, order, 0, kind});
+  for (int order : {0, 1}) b->Args({23, 6, 1, order, 0, 1});
   if (wall) return;
   for (int cells : {14, 23})
     for (int z : {6, 10}) b->Args({cells, z, 1, 0, 1, 0});  // Jacobi: assemble without the 6x6 LDLT
@@ -296,6 +344,7 @@ void PhaseArgs(benchmark::internal::Benchmark* b) {
     for (int z : {6, 10})
       for (int order : {0, 1}) b->Args({cells, z, order, 0});
   for (int kind : {1, 2}) b->Args({14, 6, 0, kind});
+  b->Args({23, 6, 0, 1});
 }
 void SolveArgs(benchmark::internal::Benchmark* b) {
   const int cases[][3] = {{6, 0, 0}, {10, 0, 0}, {6, 0, 1}, {6, 0, 2}, {6, 300, 1}, {6, 300, 2}};
@@ -307,7 +356,8 @@ void StepArgs(benchmark::internal::Benchmark* b) {
   for (int cells : {14, 23})
     for (int z : {6, 10})
       for (int threads : {1, 2}) b->Args({cells, z, threads, 0});
-  for (int threads : {1, 2}) b->Args({14, 6, threads, 1});
+  for (int cells : {14, 23})
+    for (int threads : {1, 2}) b->Args({cells, 6, threads, 1});
 }
 
 const std::vector<std::string> kOpNames{"cells", "Z", "thr", "shuf", "jac", "gen"};
@@ -322,8 +372,10 @@ BENCHMARK(BM_Apply)->Apply(OpArgsCpu)->ArgNames(kOpNames)->Unit(benchmark::kMill
 BENCHMARK(BM_Apply)->Apply(OpArgsWall)->ArgNames(kOpNames)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Solve)->Apply(SolveArgs)->ArgNames({"Z", "jac", "warm", "before", "gen"})
     ->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_SolveProto)->Args({6, 0, 0, 0, 0})->Args({10, 0, 0, 0, 0})->Args({6, 0, 0, 0, 1})
+    ->ArgNames({"Z", "jac", "warm", "before", "gen"})->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_Step)->Apply(StepArgs)->ArgNames({"cells", "Z", "thr", "gen"})->UseRealTime()
-    ->Unit(benchmark::kMillisecond)->Iterations(5);
+    ->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace
 
