@@ -1,4 +1,6 @@
 // Resume after kill -9 of the engine at random moments, after SIGINT, and of one run's child.
+#include <fmt/format.h>
+
 #include <random>
 
 #include "sinter/campaign/store.hpp"
@@ -20,6 +22,22 @@ std::vector<std::string> run_args(const std::string& study, const std::string& d
 
 bool exited_by_itself(pid_t pid, int& status) { return waitpid(pid, &status, WNOHANG) == pid; }
 
+// Every sample's physics columns, in order (wall_s differs between processes by nature).
+std::vector<std::string> curve_rows(const std::string& db_path) {
+  Db db = Db::open(db_path, OpenMode::read_only);
+  auto st = db.prepare("SELECT run_id, seq, step, t_s, density, mean_z, contacts, neck_ratio_mean "
+                       "FROM curves ORDER BY run_id, seq");
+  std::vector<std::string> rows;
+  while (st.step()) {
+    std::string r;
+    // Doubles in shortest round-trip form: equal strings mean bitwise-equal values.
+    for (int c = 0; c < st.columns(); ++c)
+      r += (c ? "|" : "") + (st.type(c) == SQLITE_FLOAT ? fmt::format("{}", st.real(c)) : st.text(c));
+    rows.push_back(r);
+  }
+  return rows;
+}
+
 }  // namespace
 
 // kill -9 of the engine at >= 10 random moments (seeded), each followed by a resume: every run
@@ -29,6 +47,13 @@ TEST(Resume, EngineKilledAtTenRandomMomentsThenResumed) {
   std::mt19937 rng(20261214);
   std::uniform_real_distribution<double> delay_s(0.05, 1.5);
   const long runs = 8;  // 2 replicates x Z0 {4,5} x both variants, 4 packings
+  // The same campaign without interruptions: resumed runs must reproduce it exactly (threads = 1
+  // and restores are exact, so the comparison is bitwise).
+  const std::string ref_study = t.file("kill.json"), ref_db = t.file("reference.db");
+  write_text(ref_study, tiny_study_json("kill", 2, 0.82));
+  auto ref = run_sinter(run_args(ref_study, ref_db, {"--quiet"}), t.path);
+  ASSERT_EQ(ref.exit_code, 0) << ref.err;
+  const auto reference = curve_rows(ref_db);
   int kills = 0, rounds = 0, resumes = 0;
   while (kills < 10) {
     // A round is one campaign on a fresh db, killed until it completes on its own.
@@ -62,6 +87,7 @@ TEST(Resume, EngineKilledAtTenRandomMomentsThenResumed) {
       }
     }
     expect_campaign_complete(db, dir / "kill.work", runs, &resumes);
+    EXPECT_EQ(curve_rows(db), reference) << "round " << rounds << ": curves differ from the uninterrupted campaign";
     // Running the finished campaign again starts no process.
     auto again = run_sinter(run_args(study, db), dir);
     EXPECT_EQ(again.exit_code, 0) << again.err;
