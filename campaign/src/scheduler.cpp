@@ -151,20 +151,33 @@ void Engine::print_event(const std::string& line) {
   if (o_.quiet) return;
   if (tty_) std::fputs("\r\033[K", stderr);
   std::fprintf(stderr, "%s\n", line.c_str());
-  if (tty_) draw_progress(true);
+  draw_progress(true);
 }
 
 void Engine::draw_progress(bool force) {
-  if (!tty_) return;
+  // A terminal gets a live line; a log file gets a plain line every minute.
+  if (o_.quiet) return;
   auto now = clock_type::now();
-  if (!force && now - last_draw_ < std::chrono::milliseconds(500)) return;
+  if (!force && now - last_draw_ < (tty_ ? std::chrono::milliseconds(500) : std::chrono::milliseconds(60000)))
+    return;
+  if (!tty_ && force) return;
   last_draw_ = now;
   auto c = store_.counts(study_.name);
   double elapsed = std::chrono::duration<double>(now - t0_).count();
   long remaining = c.queued + c.interrupted + c.running;
   std::string eta = finished_runs_ > 0 ? fmt_duration(elapsed / finished_runs_ * remaining) : "?";
-  std::string line = fmt::format("[{}] {}  ETA {}", study_.name, status_text(c), eta);
-  std::fprintf(stderr, "\r\033[K%s", line.c_str());
+  auto st = store_.db().prepare(
+      "SELECT count(*), total(status = 'done') FROM task WHERE id IN (SELECT r.packing_id FROM "
+      "member m JOIN task r ON r.id = m.run_id WHERE m.study = ?)");
+  st.bind(1, study_.name);
+  std::string packings;
+  if (st.step() && st.int64(0) > static_cast<std::int64_t>(st.real(1)))
+    packings = fmt::format("  packings {}/{}", static_cast<long>(st.real(1)), st.int64(0));
+  std::string line = fmt::format("[{}] {}{}  ETA {}", study_.name, status_text(c), packings, eta);
+  if (tty_)
+    std::fprintf(stderr, "\r\033[K%s", line.c_str());
+  else
+    std::fprintf(stderr, "%s\n", line.c_str());
   std::fflush(stderr);
 }
 
@@ -221,7 +234,10 @@ void Engine::launch(const ClaimedTask& t) {
     sigprocmask(SIG_SETMASK, &none, nullptr);
     std::signal(SIGPIPE, SIG_DFL);
     int devnull = ::open("/dev/null", O_RDONLY);
-    if (devnull >= 0) dup2(devnull, STDIN_FILENO);
+    if (devnull >= 0) {
+      dup2(devnull, STDIN_FILENO);
+      if (devnull != STDIN_FILENO) ::close(devnull);
+    }
     dup2(err, STDOUT_FILENO);
     dup2(err, STDERR_FILENO);
     execv(argv[0], argv.data());
