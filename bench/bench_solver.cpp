@@ -183,6 +183,7 @@ struct SolveState {
   double eta_p99_p1 = 0;      // 99th / 1st percentile of eta_n
   double density = 0;
   long steps_before = 0;
+  double kinetic_ratio = 1;   // kT/(Omega dDb) of the previous step over this one's
   bool same_order = false;    // the Simulation kept the fixture's particle order
 };
 
@@ -190,12 +191,15 @@ SolveState make_solve_state(int z, int steps_before, int kind) {
   SolveState s;
   const Fixture& green = fixture(14, z, 0, kind);
   Simulation sim(green.config, sim_params(1));
-  for (int k = 0; k < steps_before + 1; ++k) sim.step();  // +1: a previous solution to warm from
+  for (int k = 0; k < steps_before; ++k) sim.step();
+  const double T_prev = sim.current_sample().temperature_K;
+  sim.step();  // a previous solution to warm from
   s.q_prev = sim.last_solution();
   const Sample smp = sim.current_sample();
   s.fx.config = sim.configuration();
   s.fx.contacts = find_contacts(s.fx.config, FixtureSpec{}.eta);
   s.fx.law = default_law(s.fx.contacts.mean_z, smp.temperature_K);
+  s.kinetic_ratio = default_law(s.fx.contacts.mean_z, T_prev).kinetic_factor / s.fx.law.kinetic_factor;
   s.fx.volume = std::pow(s.fx.config.box_m, 3);
   s.density = s.fx.config.density();
   s.steps_before = steps_before + 1;
@@ -223,26 +227,38 @@ const SolveState& solve_state(int z, int steps_before, int kind) {
   return *slot;
 }
 
-// Args: Z, pc (0 block-Jacobi, 1 Jacobi), start (0 cold, 1 warm), Simulation steps before (0:
-// green), kind. Always 10k particles (14 fcc cells or the generated 10976).
+// Args: Z, pc (0 block-Jacobi, 1 Jacobi), start, Simulation steps before (0: green), kind.
+// Start: 0 cold (q = 0); 1 warm (the previous step's solution, as Simulation does); 2 warm scaled
+// by the ratio of kinetic factors (all viscosities scale with it, so velocities inversely);
+// 3 warm scaled by alpha = q.b / q.Kq (the best multiple of q in the energy norm; one extra
+// apply, timed). Always 10k particles (14 fcc cells or the generated 10976).
 void BM_Solve(benchmark::State& st) {
   const SolveState& s = solve_state(st.range(0), st.range(3), st.range(4));
   const Preconditioner pc = st.range(1) ? Preconditioner::jacobi : Preconditioner::block_jacobi;
-  const bool warm = st.range(2) != 0;
+  const int start = st.range(2);
   QuasiStaticSystem sys;
   assemble(sys, s.fx, pc, 1);
+  Eigen::VectorXd kq(sys.dofs());
+  auto guess = [&] {
+    if (start == 0) return Eigen::VectorXd::Zero(sys.dofs()).eval();
+    Eigen::VectorXd q = s.q_prev;
+    if (start == 2) q *= s.kinetic_ratio;
+    if (start == 3) {
+      sys.apply(q.data(), kq.data());
+      const double qkq = q.dot(kq);
+      if (qkq > 0) q *= q.dot(sys.rhs()) / qkq;
+    }
+    return q;
+  };
   const double tol = SimulationParams{}.quasi_static.cg_tolerance;
   SolveReport rep;
   {  // relative residual of the starting guess (what CG has to reduce to 1e-8)
-    const Eigen::VectorXd q0 = warm ? s.q_prev : Eigen::VectorXd::Zero(sys.dofs());
-    Eigen::VectorXd kq(sys.dofs());
+    const Eigen::VectorXd q0 = guess();
     sys.apply(q0.data(), kq.data());
     st.counters["r0"] = (sys.rhs() - kq).norm() / sys.rhs().norm();
   }
   for (auto _ : st) {
-    st.PauseTiming();
-    Eigen::VectorXd q = warm ? s.q_prev : Eigen::VectorXd::Zero(sys.dofs());
-    st.ResumeTiming();
+    Eigen::VectorXd q = guess();
     rep = solve(sys, q, tol, 20000);
     benchmark::DoNotOptimize(q.data());
   }
@@ -254,6 +270,7 @@ void BM_Solve(benchmark::State& st) {
   st.counters["eta_p99_p1"] = s.eta_p99_p1;
   st.counters["density"] = s.density;
   st.counters["same_order"] = s.same_order;
+  st.counters["kinetic_ratio"] = s.kinetic_ratio;
   if (!rep.converged) st.SetLabel("not converged");
 }
 
@@ -350,7 +367,7 @@ void SolveArgs(benchmark::internal::Benchmark* b) {
   const int cases[][3] = {{6, 0, 0}, {10, 0, 0}, {6, 0, 1}, {6, 0, 2}, {6, 300, 1}, {6, 300, 2}};
   for (const auto& c : cases)
     for (int pc : {0, 1})
-      for (int warm : {0, 1}) b->Args({c[0], pc, warm, c[1], c[2]});
+      for (int warm : {0, 1, 2, 3}) b->Args({c[0], pc, warm, c[1], c[2]});
 }
 void StepArgs(benchmark::internal::Benchmark* b) {
   for (int cells : {14, 23})
