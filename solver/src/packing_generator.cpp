@@ -666,10 +666,12 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
     }
     ++it;
   }
+  if (!accepted) trial_at(s);  // the Z where the attraction stopped, for the message (or a late hit)
   if (!accepted) {
     throw UnreachablePacking("packing: mean Z0 = " + fmt_double(z_goal) + " not reached at density " +
                                  fmt_double(p.density) + " within " + std::to_string(it) +
-                                 " attraction iterations; closest Z reached: " + fmt_double(best_z),
+                                 " attraction iterations (Z under attraction, before overlap removal, peaked at " +
+                                 fmt_double(z_max_seen) + "); closest Z reached: " + fmt_double(best_z),
                              best_z);
   }
   const double t3 = seconds_since(t_start);
