@@ -2,6 +2,8 @@
 
 #include <omp.h>
 
+#include <algorithm>
+
 #include <Eigen/Cholesky>
 #include <Eigen/IterativeLinearSolvers>
 
@@ -157,6 +159,8 @@ void QuasiStaticSystem::apply(const double* q, double* y) const {
   const long nc = static_cast<long>(rows_.size());
   const double edot = q[dofs() - 1];
   double* w = w_.data();
+  // Zeroed each call: a region may start fewer threads than requested (nesting, OMP_DYNAMIC).
+  std::fill(e_part_.begin(), e_part_.end(), 0.0);
 #pragma omp parallel num_threads(threads)
   {
     const int tid = omp_get_thread_num(), nt = omp_get_num_threads();
@@ -292,7 +296,7 @@ class SystemPreconditioner {
   template <typename M> SystemPreconditioner& factorize(const M& m) { return compute(m); }
   template <typename M> SystemPreconditioner& compute(const M& m) { sys = m.sys; return *this; }
   template <typename Rhs, typename Dest> void _solve_impl(const Rhs& b, Dest& x) const {
-    Eigen::VectorXd bb = b;  // contiguous copy
+    const Eigen::Ref<const Eigen::VectorXd> bb(b);  // no copy when contiguous
     x.resize(bb.size());
     sys->precondition(bb.data(), x.data());
   }
@@ -314,7 +318,7 @@ struct generic_product_impl<sinter::KOperator, Rhs, SparseShape, DenseShape, Gem
   using Scalar = typename Product<sinter::KOperator, Rhs>::Scalar;
   template <typename Dest>
   static void scaleAndAddTo(Dest& dst, const sinter::KOperator& lhs, const Rhs& rhs, const Scalar& alpha) {
-    Eigen::VectorXd x = rhs;  // contiguous
+    const Eigen::Ref<const Eigen::VectorXd> x(rhs);  // no copy when contiguous
     lhs.sys->apply(x.data(), lhs.scratch.data());
     dst.noalias() += alpha * lhs.scratch;
   }

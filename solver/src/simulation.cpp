@@ -239,7 +239,7 @@ struct Simulation::Impl {
     std::vector<std::uint64_t> keys(contacts.size());
     for (std::size_t c = 0; c < contacts.size(); ++c)
       keys[c] = static_cast<std::uint64_t>(contacts[c].i) * n + contacts[c].j;
-    std::sort(keys.begin(), keys.end());  // already sorted by list order; cheap check
+    // Already ascending: the neighbour list is sorted by (i, j) and contacts keep its order.
     if (have_prev_contacts) {
       std::size_t a = 0, b = 0;
       long common = 0;
