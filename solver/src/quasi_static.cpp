@@ -4,7 +4,6 @@
 
 #include <algorithm>
 
-#include <Eigen/Cholesky>
 #include <Eigen/IterativeLinearSolvers>
 
 namespace sinter {
@@ -13,36 +12,104 @@ namespace {
 // Static contiguous ranges per thread: deterministic partial sums for a given thread count.
 inline std::pair<long, long> chunk(long n, int tid, int nt) { return {n * tid / nt, n * (tid + 1) / nt}; }
 
-inline Eigen::Matrix3d cross_matrix(const Vec3& n) {
-  Eigen::Matrix3d m;
-  m << 0, -n.z(), n.y(), n.z(), 0, -n.x(), -n.y(), n.x(), 0;
-  return m;
+// Smallest Cholesky pivot of the scaling diag(s)^-1/2 M diag(s)^-1/2 of a symmetric 3x3 M with
+// determinant det (<= 0 or NaN: not positive definite).
+inline double min_scaled_pivot(const Eigen::Matrix3d& M, double det, const Eigen::Vector3d& s) {
+  if (!(s.minCoeff() > 0)) return -1;
+  const double p0 = M(0, 0) / s[0];
+  if (!(p0 > 0)) return -1;
+  const double p1 = M(1, 1) / s[1] - M(0, 1) * M(0, 1) / (M(0, 0) * s[1]);
+  if (!(p1 > 0)) return -1;
+  const double p2 = det / (s[0] * s[1] * s[2] * p0 * p1);
+  return std::min({p0, p1, p2});
+}
+
+// Inverse of a symmetric 3x3 by cofactors, given its determinant.
+inline Eigen::Matrix3d sym_inverse(const Eigen::Matrix3d& M, double det) {
+  const double c00 = M(1, 1) * M(2, 2) - M(1, 2) * M(1, 2), c01 = M(0, 2) * M(1, 2) - M(0, 1) * M(2, 2),
+               c02 = M(0, 1) * M(1, 2) - M(0, 2) * M(1, 1), c11 = M(0, 0) * M(2, 2) - M(0, 2) * M(0, 2),
+               c12 = M(0, 1) * M(0, 2) - M(0, 0) * M(1, 2), c22 = M(0, 0) * M(1, 1) - M(0, 1) * M(0, 1);
+  const double id = 1 / det;
+  Eigen::Matrix3d r;
+  r << c00 * id, c01 * id, c02 * id, c01 * id, c11 * id, c12 * id, c02 * id, c12 * id, c22 * id;
+  return r;
+}
+
+// M with its strict lower triangle replaced by the upper one (exactly symmetric).
+inline Eigen::Matrix3d sym_upper(Eigen::Matrix3d M) {
+  M(1, 0) = M(0, 1), M(2, 0) = M(0, 2), M(2, 1) = M(1, 2);
+  return M;
+}
+
+inline double sym_det(const Eigen::Matrix3d& M) {
+  return M(0, 0) * (M(1, 1) * M(2, 2) - M(1, 2) * M(1, 2)) -
+         M(0, 1) * (M(0, 1) * M(2, 2) - M(0, 2) * M(1, 2)) +
+         M(0, 2) * (M(0, 1) * M(1, 2) - M(0, 2) * M(1, 1));
 }
 }  // namespace
+
+bool detail::invert_spd_block(const Eigen::Matrix3d& A, const Eigen::Matrix3d& C,
+                              const Eigen::Matrix3d& D, Eigen::Matrix<double, 6, 6>& out) {
+  // Pivots are scaled by the block's own diagonal, as a Cholesky of the unit-diagonal 6x6 would
+  // see them (translational and rotational entries differ by ~R^2).
+  const double detA = sym_det(A);
+  if (!(min_scaled_pivot(A, detA, A.diagonal()) > 1e-12)) return false;
+  const Eigen::Matrix3d Ai = sym_inverse(A, detA);
+  const Eigen::Matrix3d G = Ai * C;                                        // A^-1 C
+  const Eigen::Matrix3d S = D - sym_upper(C.transpose() * G);
+  const double detS = sym_det(S);
+  if (!(min_scaled_pivot(S, detS, D.diagonal()) > 1e-12)) return false;
+  const Eigen::Matrix3d Si = sym_inverse(S, detS);
+  const Eigen::Matrix3d H = G * Si;
+  out.block<3, 3>(0, 0) = sym_upper(Ai + H * G.transpose());
+  out.block<3, 3>(0, 3) = -H;
+  out.block<3, 3>(3, 0) = -H.transpose();
+  out.block<3, 3>(3, 3) = Si;
+  return true;
+}
 
 void QuasiStaticSystem::assemble(const std::vector<ContactGeometry>& contacts,
                                  const std::vector<double>& radius, const std::vector<int>& z,
                                  const ContactLaw& law, double volume_m3, double pressure_Pa,
                                  double drag_rel, Preconditioner pc, int nthreads) {
+  assemble_law(contacts, radius, z, law, drag_rel, nthreads);
+  assemble_incidence_rhs(radius, volume_m3, pressure_Pa, drag_rel);
+  assemble_preconditioner(pc);
+}
+
+void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contacts,
+                                     const std::vector<double>& radius, const std::vector<int>& z,
+                                     const ContactLaw& law, double drag_rel, int nthreads) {
   threads = nthreads;
   n_ = static_cast<int>(radius.size());
   const long nc = static_cast<long>(contacts.size());
   rows_.resize(nc);
   fa_.resize(nc);
   neck_.resize(nc);
+  // Z and its blend weight by z_i + z_j: Z is a half-integer (pair_mean) or one value per step,
+  // so a table of the few values replaces the quartic per contact (same numbers bit for bit).
+  int zmax = 0;
+  for (int v : z) zmax = std::max(zmax, v);
+  zw_.resize(2 * static_cast<std::size_t>(zmax) + 1);
+  for (std::size_t k = 0; k < zw_.size(); ++k) {
+    const double zc = law.contact_z_of(static_cast<double>(k), 0.0);
+    zw_[k] = {zc, z_blend_weight(zc)};
+  }
   std::vector<long> oor(nthreads, 0);
-  std::vector<double> eta_sum(nthreads, 0);
-  // Law pass: independent per contact.
+  std::vector<double> eta_sum(nthreads, 0), box_diag(nthreads, 0), box_rhs(nthreads, 0);
+  // Independent per contact; per-thread sums over fixed chunks, added in thread order.
 #pragma omp parallel num_threads(nthreads)
   {
     const int tid = omp_get_thread_num();
     const auto [c0, c1] = chunk(nc, tid, omp_get_num_threads());
     long o = 0;
-    double es = 0;
+    double es = 0, kd = 0, kb = 0;
+    const std::array<double, 2>* zw = zw_.data();
     for (long c = c0; c < c1; ++c) {
       const ContactGeometry& g = contacts[c];
       const double ri = radius[g.i], rj = radius[g.j], rij = g.rij;
-      const ContactCoefficients k = law.evaluate(ri, rj, rij, z[g.i], z[g.j]);
+      const std::array<double, 2>& zc = zw[z[g.i] + z[g.j]];
+      const ContactCoefficients k = law.evaluate_weighted(ri, rj, rij, zc[0], zc[1]);
       const double inv = 1 / rij;
       const double ai = (rij * rij + ri * ri - rj * rj) * 0.5 * inv;
       rows_[c] = {g.i, g.j, g.d.x() * inv, g.d.y() * inv, g.d.z() * inv, rij, ai, rij - ai,
@@ -51,108 +118,109 @@ void QuasiStaticSystem::assemble(const std::vector<ContactGeometry>& contacts,
       neck_[c] = k.neck_ratio;
       o += k.out_of_range;
       es += k.eta_n;
+      kd += k.eta_n * rij * rij;  // box row: sum_c len (eta_n len) and sum_c F_a len
+      kb += k.sintering_force_N * rij;
     }
     oor[tid] = o;
     eta_sum[tid] = es;
+    box_diag[tid] = kd;
+    box_rhs[tid] = kb;
   }
   out_of_range = 0;
   double es = 0;
-  for (int t = 0; t < nthreads; ++t) out_of_range += oor[t], es += eta_sum[t];
+  box_diag_ = box_rhs_ = 0;
+  for (int t = 0; t < nthreads; ++t)
+    out_of_range += oor[t], es += eta_sum[t], box_diag_ += box_diag[t], box_rhs_ += box_rhs[t];
   mean_eta_n = nc ? es / nc : 0;
   drag = drag_rel * mean_eta_n;
+}
 
-  // Incidence lists (serial: cheap, and fixes the gather order).
+void QuasiStaticSystem::assemble_incidence_rhs(const std::vector<double>& radius, double volume_m3,
+                                               double pressure_Pa, double drag_rel) {
+  const long nc = static_cast<long>(rows_.size());
+  // Incidence lists by a serial counting sort (fixes the gather order: contact order), and the
+  // rhs b_u = -sum F_a (+-n) scattered in the same order (what a per-particle gather would sum).
   inc_start_.assign(n_ + 1, 0);
   for (const ContactRow& r : rows_) ++inc_start_[r.i + 1], ++inc_start_[r.j + 1];
   for (int i = 0; i < n_; ++i) inc_start_[i + 1] += inc_start_[i];
   inc_.resize(2 * nc);
+  b_.setZero(dofs());
   {
-    std::vector<int> fill(inc_start_.begin(), inc_start_.end() - 1);
+    fill_.assign(inc_start_.begin(), inc_start_.end() - 1);
+    int* fill = fill_.data();
+    double* b = b_.data();
     for (long c = 0; c < nc; ++c) {
-      inc_[fill[rows_[c].i]++] = static_cast<int>(c);
-      inc_[fill[rows_[c].j]++] = static_cast<int>(c) | (1 << 31);
+      const ContactRow& r = rows_[c];
+      inc_[fill[r.i]++] = static_cast<int>(c);
+      inc_[fill[r.j]++] = static_cast<int>(c) | (1 << 31);
+      const double f = fa_[c];
+      double* bi = b + 6 * static_cast<long>(r.i);
+      double* bj = b + 6 * static_cast<long>(r.j);
+      bi[0] += f * r.nx, bi[1] += f * r.ny, bi[2] += f * r.nz;  // -(-F_a n) on i
+      bj[0] -= f * r.nx, bj[1] -= f * r.ny, bj[2] -= f * r.nz;  // -(+F_a n) on j
     }
   }
   r2_.resize(n_);
   for (int i = 0; i < n_; ++i) r2_[i] = radius[i] * radius[i];
+  drag_box = drag_rel * box_diag_;
+  b_[dofs() - 1] = -(box_rhs_ + 3 * volume_m3 * pressure_Pa);
+  pinv_box_ = (box_diag_ + drag_box) > 0 ? 1 / (box_diag_ + drag_box) : 0;
+  w_.resize(3 * nc);
+  e_part_.resize(threads);
+}
 
-  // Right-hand side b = -f and the preconditioner blocks, by per-particle gather.
-  b_.setZero(dofs());
+void QuasiStaticSystem::assemble_preconditioner(Preconditioner pc) {
   pinv_.resize(n_);
   singular_particle = -1;
-  std::vector<double> box_diag(nthreads, 0), box_rhs(nthreads, 0);
-  std::vector<int> sing(nthreads, -1);
-#pragma omp parallel num_threads(nthreads)
+  std::vector<int> sing(threads, -1);
+#pragma omp parallel num_threads(threads)
   {
     const int tid = omp_get_thread_num();
     const auto [i0, i1] = chunk(n_, tid, omp_get_num_threads());
     for (long i = i0; i < i1; ++i) {
-      Vec3 f = Vec3::Zero();
-      Eigen::Matrix<double, 6, 6> B = Eigen::Matrix<double, 6, 6>::Zero();
+      // The 21 distinct entries of the diagonal block as scalar sums over the contacts:
+      // B_uu = (sum eta_t) I + sum (eta_n - eta_t) n n^T, B_uw = [sum +-a eta_t n]x,
+      // B_ww = (sum a^2 eta_t) I - sum a^2 eta_t n n^T; plus the drag on the diagonal.
+      double st = 0, sw = 0, cx = 0, cy = 0, cz = 0;
+      double u00 = 0, u01 = 0, u02 = 0, u11 = 0, u12 = 0, u22 = 0;
+      double w00 = 0, w01 = 0, w02 = 0, w11 = 0, w12 = 0, w22 = 0;
       for (int k = inc_start_[i]; k < inc_start_[i + 1]; ++k) {
         const int c = inc_[k] & 0x7fffffff;
         const bool jside = inc_[k] < 0;
         const ContactRow& r = rows_[c];
-        const Vec3 n(r.nx, r.ny, r.nz);
-        // f_u: -F_a n on i, +F_a n on j (B^T n; the rotational part n x n vanishes).
-        f += (jside ? fa_[c] : -fa_[c]) * n;
-        const Eigen::Matrix3d P = n * n.transpose();
-        const Eigen::Matrix3d T = Eigen::Matrix3d::Identity() - P;
+        const double nx = r.nx, ny = r.ny, nz = r.nz;
         const double a = jside ? r.aj : r.ai;
-        B.block<3, 3>(0, 0) += r.eta_n * P + r.eta_t * T;
-        B.block<3, 3>(0, 3) += (jside ? a : -a) * r.eta_t * cross_matrix(n);
-        B.block<3, 3>(3, 3) += a * a * r.eta_t * T;
+        const double e = r.eta_n - r.eta_t, g = a * a * r.eta_t, h = (jside ? a : -a) * r.eta_t;
+        st += r.eta_t;
+        sw += g;
+        cx += h * nx, cy += h * ny, cz += h * nz;
+        const double xx = nx * nx, xy = nx * ny, xz = nx * nz, yy = ny * ny, yz = ny * nz, zz = nz * nz;
+        u00 += e * xx, u01 += e * xy, u02 += e * xz, u11 += e * yy, u12 += e * yz, u22 += e * zz;
+        w00 += g * xx, w01 += g * xy, w02 += g * xz, w11 += g * yy, w12 += g * yz, w22 += g * zz;
       }
-      b_.segment<3>(6 * i) = -f;
+      const double du = st + drag, dw = sw + drag * r2_[i];
+      Eigen::Matrix<double, 6, 6>& P = pinv_[i];
       if (pc == Preconditioner::jacobi) {
-        Eigen::Matrix<double, 6, 6> D = Eigen::Matrix<double, 6, 6>::Zero();
-        for (int d = 0; d < 6; ++d) {
-          const double v = B(d, d) + (d < 3 ? drag : drag * r2_[i]);
-          D(d, d) = v > 0 ? 1 / v : 0;
-          if (!(v > 0) && sing[tid] < 0) sing[tid] = static_cast<int>(i);
+        const double d[6] = {du + u00, du + u11, du + u22, dw - w00, dw - w11, dw - w22};
+        P.setZero();
+        for (int k = 0; k < 6; ++k) {
+          P(k, k) = d[k] > 0 ? 1 / d[k] : 0;
+          if (!(d[k] > 0) && sing[tid] < 0) sing[tid] = static_cast<int>(i);
         }
-        pinv_[i] = D;
         continue;
       }
-      B.block<3, 3>(3, 0) = B.block<3, 3>(0, 3).transpose();
-      for (int d = 0; d < 3; ++d) B(d, d) += drag, B(d + 3, d + 3) += drag * r2_[i];
-      // Rotational and translational entries differ by ~R^2 in scale: test definiteness on the
-      // unit-diagonal scaling S B S.
-      const Eigen::Matrix<double, 6, 1> dg = B.diagonal();
-      if (!(dg.minCoeff() > 0)) {
+      Eigen::Matrix3d A, C, D;
+      A << du + u00, u01, u02, u01, du + u11, u12, u02, u12, du + u22;
+      C << 0, -cz, cy, cz, 0, -cx, -cy, cx, 0;
+      D << dw - w00, -w01, -w02, -w01, dw - w11, -w12, -w02, -w12, dw - w22;
+      if (!detail::invert_spd_block(A, C, D, P)) {
         if (sing[tid] < 0) sing[tid] = static_cast<int>(i);
-        pinv_[i].setZero();
-        continue;
-      }
-      const Eigen::Matrix<double, 6, 1> sc = dg.cwiseSqrt().cwiseInverse();
-      const Eigen::Matrix<double, 6, 6> Bs = sc.asDiagonal() * B * sc.asDiagonal();
-      Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(Bs);
-      if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12)) {
-        if (sing[tid] < 0) sing[tid] = static_cast<int>(i);
-        pinv_[i].setZero();
-      } else {
-        pinv_[i] = sc.asDiagonal() * ldlt.solve(Eigen::Matrix<double, 6, 6>::Identity()) * sc.asDiagonal();
+        P.setZero();
       }
     }
-    // Box row: sum_c len (eta_n len) and the rhs -(sum_c F_a len + 3 V p).
-    const auto [c0, c1] = chunk(nc, tid, omp_get_num_threads());
-    double kd = 0, kb = 0;
-    for (long c = c0; c < c1; ++c) {
-      kd += rows_[c].eta_n * rows_[c].len * rows_[c].len;
-      kb += fa_[c] * rows_[c].len;
-    }
-    box_diag[tid] = kd;
-    box_rhs[tid] = kb;
   }
-  for (int t = 0; t < nthreads; ++t)
+  for (int t = 0; t < threads; ++t)
     if (sing[t] >= 0) { singular_particle = sing[t]; break; }
-  double kd = 0, kb = 0;
-  for (int t = 0; t < nthreads; ++t) kd += box_diag[t], kb += box_rhs[t];
-  drag_box = drag_rel * kd;
-  b_[dofs() - 1] = -(kb + 3 * volume_m3 * pressure_Pa);
-  pinv_box_ = (kd + drag_box) > 0 ? 1 / (kd + drag_box) : 0;
-  w_.resize(3 * nc);
-  e_part_.resize(nthreads);
 }
 
 void QuasiStaticSystem::apply(const double* q, double* y) const {

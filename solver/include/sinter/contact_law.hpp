@@ -52,11 +52,16 @@ struct ContactLaw {
 
   // ri, rj radii; rij centre distance; zi, zj coordination numbers of the two particles.
   ContactCoefficients evaluate(double ri, double rj, double rij, double zi, double zj) const {
+    const double z = contact_z_of(zi, zj);
+    return evaluate_weighted(ri, rj, rij, z, z_blend_weight(z));
+  }
+  // The same with the contact's Z and its blend weight w = z_blend_weight(z) given (the assembly
+  // loop takes w from a small per-step table instead of evaluating the quartic per contact).
+  ContactCoefficients evaluate_weighted(double ri, double rj, double rij, double z, double w) const {
     ContactCoefficients c;
     const double r_star = effective_radius(ri, rj);
     c.s = normalised_distance(ri, rj, rij, r_star);
-    c.z = contact_z_of(zi, zj);
-    const double w = z_blend_weight(c.z);
+    c.z = z;
     const SurfacePoint p6 = tables->sc(c.s), p8 = tables->bcc(c.s);
     c.neck_ratio = p6.X + (p8.X - p6.X) * w;
     const double fhat = p6.Fhat + (p8.Fhat - p6.Fhat) * w;

@@ -5,6 +5,7 @@
 // K is applied matrix-free (contact pass + per-particle gather, race-free and deterministic for
 // any thread count); the preconditioner is block-Jacobi (6x6 per particle) or plain Jacobi.
 #include <Eigen/Core>
+#include <array>
 #include <vector>
 
 #include "sinter/contact_law.hpp"
@@ -29,6 +30,15 @@ class QuasiStaticSystem {
   void assemble(const std::vector<ContactGeometry>& contacts, const std::vector<double>& radius,
                 const std::vector<int>& z, const ContactLaw& law, double volume_m3,
                 double pressure_Pa, double drag_rel, Preconditioner pc, int threads);
+  // The three stages of assemble, in this order (public for the benchmarks' breakdown):
+  // (1) law pass: contact rows, F_a, c/R*, mean eta_n, drag, the box-row sums;
+  void assemble_law(const std::vector<ContactGeometry>& contacts, const std::vector<double>& radius,
+                    const std::vector<int>& z, const ContactLaw& law, double drag_rel, int threads);
+  // (2) incidence lists and the right-hand side;
+  void assemble_incidence_rhs(const std::vector<double>& radius, double volume_m3,
+                              double pressure_Pa, double drag_rel);
+  // (3) preconditioner: diagonal blocks accumulated per particle and inverted.
+  void assemble_preconditioner(Preconditioner pc);
 
   int particles() const { return n_; }
   Eigen::Index dofs() const { return 6 * static_cast<Eigen::Index>(n_) + 1; }
@@ -57,9 +67,21 @@ class QuasiStaticSystem {
   std::vector<double> r2_;               // radius squared (rotational drag)
   std::vector<Eigen::Matrix<double, 6, 6>> pinv_;  // inverted diagonal blocks
   double pinv_box_ = 0;
+  double box_diag_ = 0, box_rhs_ = 0;
+  std::vector<std::array<double, 2>> zw_;  // (Z, blend weight) by z_i + z_j
+  std::vector<int> fill_;                  // scratch of the incidence build    // sum_c eta_n len^2, sum_c F_a len (from the law pass)
   Eigen::VectorXd b_;
   mutable std::vector<double> w_, e_part_;  // scratch of apply(): per-contact D v_rel
 };
+
+namespace detail {
+// Inverse of the symmetric 6x6 block [A C; C^T D] (A, D symmetric 3x3) by its 3x3 structure:
+// A^-1 and the Schur complement S = D - C^T A^-1 C, both by cofactors. Returns false (out
+// untouched) unless the block is positive definite with every Cholesky pivot of its
+// unit-diagonal scaling (order A, then S) above 1e-12.
+bool invert_spd_block(const Eigen::Matrix3d& A, const Eigen::Matrix3d& C, const Eigen::Matrix3d& D,
+                      Eigen::Matrix<double, 6, 6>& out);
+}  // namespace detail
 
 struct SolveReport {
   int iterations = 0;

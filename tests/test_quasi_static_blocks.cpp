@@ -1,0 +1,212 @@
+// The block-Jacobi preconditioner of QuasiStaticSystem (3x3-structured 6x6 inverse) against a
+// pivoted LDLT of the same blocks, its singular-block detection, and the per-step Z-weight table
+// of the law pass against ContactLaw::evaluate.
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <limits>
+#include <random>
+
+#include "sinter/neighbor_list.hpp"
+#include "sinter/quasi_static.hpp"
+#include "sinter/reference.hpp"
+#include "sinter/simulation.hpp"
+#include "support/lattices.hpp"
+
+using namespace sinter;
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+namespace {
+
+// The previous solver path: LDLT of the unit-diagonal scaling, solved against the identity.
+Mat6 ldlt_inverse(const Mat6& B) {
+  const Eigen::Matrix<double, 6, 1> sc = B.diagonal().cwiseSqrt().cwiseInverse();
+  const Mat6 Bs = sc.asDiagonal() * B * sc.asDiagonal();
+  Eigen::LDLT<Mat6> ldlt(Bs);
+  return sc.asDiagonal() * ldlt.solve(Mat6::Identity()) * sc.asDiagonal();
+}
+
+bool invert(const Mat6& B, Mat6& out) {
+  return detail::invert_spd_block(B.topLeftCorner<3, 3>(), B.topRightCorner<3, 3>(),
+                                  B.bottomRightCorner<3, 3>(), out);
+}
+
+// The 6x6 preconditioner block of particle i, read back through precondition().
+Mat6 pc_block(const QuasiStaticSystem& sys, int i) {
+  Mat6 P;
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(sys.dofs()), z(sys.dofs());
+  for (int k = 0; k < 6; ++k) {
+    e.setZero();
+    e[6 * i + k] = 1;
+    sys.precondition(e.data(), z.data());
+    P.col(k) = z.segment<6>(6 * i);
+  }
+  return P;
+}
+
+struct Assembled {
+  QuasiStaticSystem sys;
+  reference::DenseSystem ref;
+  std::vector<ContactGeometry> contacts;
+  std::vector<int> z;
+};
+
+Assembled assemble_packing(int n, double drag, unsigned seed) {
+  Assembled a;
+  const Configuration c = test::contact_packing(n, 75e-9, 0.3, 0.3, seed);
+  a.contacts = brute_force_contacts(c.position_m, c.radius_m, c.box_m, 1.008);
+  a.z = reference::coordination(a.contacts, c.size());
+  const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, shipped_equilibrium_surfaces(), 1500,
+                                        2.0 * a.contacts.size() / c.size());
+  const double V = std::pow(c.box_m, 3);
+  a.sys.assemble(a.contacts, c.radius_m, a.z, law, V, 1e5, drag, Preconditioner::block_jacobi, 2);
+  a.ref = reference::assemble(a.contacts, c.radius_m, law, V, 1e5, drag);
+  return a;
+}
+
+}  // namespace
+
+TEST(BlockInverse, RandomWellConditionedBlocksMatchLdlt) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g(0, 1);
+  for (int t = 0; t < 200; ++t) {
+    Mat6 M;
+    for (int r = 0; r < 6; ++r)
+      for (int k = 0; k < 6; ++k) M(r, k) = g(rng);
+    Mat6 B = M * M.transpose() + 0.5 * Mat6::Identity();
+    // Translational and rotational entries differ in scale (~R^2) in the solver's blocks.
+    const double s = 1e-7;
+    B.bottomRows<3>() *= s;
+    B.rightCols<3>() *= s;
+    const Mat6 ref = ldlt_inverse(B);
+    Eigen::Matrix<double, 6, 1> sc = B.diagonal().cwiseSqrt();
+    Mat6 out;
+    ASSERT_TRUE(invert(B, out));
+    // Compared on the unit-diagonal scaling (entries of the raw inverse differ by 1/s^2):
+    // relative 1e-10 (condition numbers here stay below ~1e4).
+    const Mat6 d = sc.asDiagonal() * (out - ref) * sc.asDiagonal();
+    EXPECT_LE(d.norm(), 1e-10 * (sc.asDiagonal() * ref * sc.asDiagonal()).norm()) << "block " << t;
+    EXPECT_EQ(out, out.transpose()) << "block " << t;  // exactly symmetric by construction
+  }
+}
+
+TEST(BlockInverse, SingularAndIndefiniteBlocksAreRejected) {
+  Mat6 out = Mat6::Constant(7);
+  EXPECT_FALSE(invert(Mat6::Zero(), out));
+  Eigen::Matrix<double, 6, 1> v;
+  v << 1, 2, 3, 4, 5, 6;
+  EXPECT_FALSE(invert(v * v.transpose(), out));  // rank one
+  Mat6 B = Mat6::Identity();
+  B(5, 5) = -1;
+  EXPECT_FALSE(invert(B, out));
+  EXPECT_EQ(out, Mat6::Constant(7));  // untouched when rejected
+}
+
+TEST(BlockInverse, SolverBlocksMatchLdltOnPackings) {
+  // drag 1e-3: every block well conditioned; relative 1e-10 of the scaled inverse.
+  const Assembled a = assemble_packing(80, 1e-3, 7);
+  ASSERT_EQ(a.sys.singular_particle, -1);
+  for (int i = 0; i < a.sys.particles(); ++i) {
+    const Mat6 B = a.ref.K.block<6, 6>(6 * i, 6 * i);
+    const Mat6 P = pc_block(a.sys, i);
+    const Eigen::Matrix<double, 6, 1> sc = B.diagonal().cwiseSqrt();
+    const Mat6 ref = ldlt_inverse(B);
+    const Mat6 d = sc.asDiagonal() * (P - ref) * sc.asDiagonal();
+    EXPECT_LE(d.norm(), 1e-10 * (sc.asDiagonal() * ref * sc.asDiagonal()).norm()) << "particle " << i;
+  }
+}
+
+TEST(BlockInverse, NearSingularBlocksInvertAsWellAsLdlt) {
+  // Default drag 1e-9: a particle with one contact resists torsion about the normal (and rolling)
+  // only through the drag, so its block is conditioned ~1e9-1e11. There no inverse is better than
+  // round-off allows: the residual |B P^-1 x - x| / |x| (on the unit-diagonal scaled block, random
+  // x) must stay within 10 eps cond(B) (the backward-stability bound; the LDLT path meets it too)
+  // and at most 1e-5.
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> g(0, 1);
+  const double eps = std::numeric_limits<double>::epsilon();
+  int near_singular = 0;
+  for (unsigned seed : {7u, 8u, 9u}) {
+    const Assembled a = assemble_packing(80, 1e-9, seed);
+    ASSERT_EQ(a.sys.singular_particle, -1);
+    for (int i = 0; i < a.sys.particles(); ++i) {
+      const Mat6 B = a.ref.K.block<6, 6>(6 * i, 6 * i);
+      if (a.z[i] == 0) continue;
+      const Eigen::Matrix<double, 6, 1> sc = B.diagonal().cwiseSqrt();
+      const Mat6 Bs = sc.cwiseInverse().asDiagonal() * B * sc.cwiseInverse().asDiagonal();
+      const Mat6 P = sc.asDiagonal() * pc_block(a.sys, i) * sc.asDiagonal();  // scaled inverse
+      const Mat6 L = sc.asDiagonal() * ldlt_inverse(B) * sc.asDiagonal();
+      Eigen::JacobiSVD<Mat6> svd(Bs);
+      const double cond = svd.singularValues()(0) / svd.singularValues()(5);
+      if (cond > 1e6) ++near_singular;
+      for (int t = 0; t < 4; ++t) {
+        Eigen::Matrix<double, 6, 1> x;
+        for (int k = 0; k < 6; ++k) x[k] = g(rng);
+        const double rn = (Bs * (P * x) - x).norm() / x.norm();
+        const double rl = (Bs * (L * x) - x).norm() / x.norm();
+        const double bound = std::min(10 * eps * cond, 1e-5);
+        EXPECT_LE(rn, bound) << "seed " << seed << " particle " << i << " cond " << cond;
+        EXPECT_LE(rl, bound) << "seed " << seed << " particle " << i << " cond " << cond;
+      }
+    }
+  }
+  EXPECT_GT(near_singular, 0);  // the case this test is about did occur
+}
+
+TEST(BlockInverse, ParticleWithoutResistanceIsSingular) {
+  // A touching tetrahedron (3 contacts each: every block regular even without drag; one or two
+  // contacts leave torsion or rolling free) and a rattler far away. Drag 0: the rattler's block
+  // is zero -> singular_particle names it; drag 1e-9 makes every block invertible.
+  const double R = 75e-9, d = 1.95 * R;
+  Configuration c;
+  c.box_m = 20 * R;
+  const Vec3 o(4 * R, 4 * R, 4 * R);
+  c.position_m = {o, o + Vec3(d, 0, 0), o + Vec3(d / 2, d * std::sqrt(3.0) / 2, 0),
+                  o + Vec3(d / 2, d * std::sqrt(3.0) / 6, d * std::sqrt(2.0 / 3)), Vec3(14 * R, 14 * R, 14 * R)};
+  c.radius_m.assign(5, R);
+  const auto contacts = brute_force_contacts(c.position_m, c.radius_m, c.box_m, 1.008);
+  ASSERT_EQ(contacts.size(), 6u);
+  const auto z = reference::coordination(contacts, c.size());
+  const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, shipped_equilibrium_surfaces(), 1500, 12.0 / 5);
+  for (Preconditioner pc : {Preconditioner::block_jacobi, Preconditioner::jacobi}) {
+    QuasiStaticSystem sys;
+    sys.assemble(contacts, c.radius_m, z, law, std::pow(c.box_m, 3), 0, 0.0, pc, 1);
+    EXPECT_EQ(sys.singular_particle, 4);
+    sys.assemble(contacts, c.radius_m, z, law, std::pow(c.box_m, 3), 0, 1e-9, pc, 1);
+    EXPECT_EQ(sys.singular_particle, -1);
+  }
+  SimulationParams p;
+  p.quasi_static.background_drag = 0;
+  p.stop.steps = 2;
+  Simulation sim(c, p);
+  while (sim.step()) {
+  }
+  EXPECT_EQ(sim.summary().failure, Failure::singular);
+  EXPECT_NE(sim.summary().failure_message.find("particle 4 "), std::string::npos) << sim.summary().failure_message;
+}
+
+TEST(LawPass, ZWeightTableEqualsEvaluate) {
+  // The law pass takes (Z, w) from a per-step table by z_i + z_j: rows must equal a direct
+  // ContactLaw::evaluate bit for bit (same operations), for each contact_z option.
+  const Configuration c = test::contact_packing(80, 75e-9, 0.3, 0.3, 5);
+  const auto contacts = brute_force_contacts(c.position_m, c.radius_m, c.box_m, 1.008);
+  const auto z = reference::coordination(contacts, c.size());
+  for (ContactZ cz : {ContactZ::pair_mean, ContactZ::global_mean, ContactZ::fixed}) {
+    ModelOptions o;
+    o.contact_z = cz;
+    o.z_fixed = 7.5;
+    const ContactLaw law = ContactLaw::at(Material{}, o, shipped_equilibrium_surfaces(), 1500,
+                                          2.0 * contacts.size() / c.size());
+    QuasiStaticSystem sys;
+    sys.assemble(contacts, c.radius_m, z, law, std::pow(c.box_m, 3), 0, 1e-9, Preconditioner::block_jacobi, 2);
+    ASSERT_EQ(sys.rows().size(), contacts.size());
+    for (std::size_t k = 0; k < contacts.size(); ++k) {
+      const ContactGeometry& g = contacts[k];
+      const ContactCoefficients e = law.evaluate(c.radius_m[g.i], c.radius_m[g.j], g.rij, z[g.i], z[g.j]);
+      EXPECT_EQ(sys.rows()[k].eta_n, e.eta_n) << "contact " << k;  // exact: same operations
+      EXPECT_EQ(sys.rows()[k].eta_t, e.eta_t) << "contact " << k;
+      EXPECT_EQ(sys.sintering_force()[k], e.sintering_force_N) << "contact " << k;
+      EXPECT_EQ(sys.neck_ratio()[k], e.neck_ratio) << "contact " << k;
+    }
+  }
+}
