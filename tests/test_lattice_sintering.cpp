@@ -1,7 +1,6 @@
 // MODEL.md section 10: perfect sc (Z = 6) and bcc (Z = 8) lattices in the free box keep their
-// coordination, have no tangential motion, and follow the one-contact ODE
-//   ds/dt = -8 Omega dDb(T) gamma_s Fhat(s, Z) / (pi k T R^4 X(s, Z)^4),
-// integrated here independently (RK4, fine fixed steps) with the same tables.
+// coordination, have no tangential motion, and follow the one-contact ODE (support/one_contact_ode.hpp),
+// integrated independently (RK4, fine fixed steps) with the same tables.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,37 +9,11 @@
 #include "sinter/simulation.hpp"
 #include "sinter/temperature.hpp"
 #include "support/lattices.hpp"
+#include "support/one_contact_ode.hpp"
 
 using namespace sinter;
 
 namespace {
-
-double ode_rate(const SimulationParams& p, const SurfaceTable& table, double s, double T, double R) {
-  const SurfacePoint pt = table(s);
-  const double dDb = grain_boundary_diffusivity(p.material, T);
-  return -8 * p.material.atomic_volume_m3 * dDb * p.material.surface_energy_J_m2 * pt.Fhat /
-         (kPi * kBoltzmann * T * std::pow(R, 4) * std::pow(pt.X, 4));
-}
-
-// s(t) at each requested time by RK4 with step h.
-std::vector<double> integrate_ode(const SimulationParams& p, const SurfaceTable& table, double s0,
-                                  double R, const std::vector<double>& times, double h) {
-  const TemperatureProgram prog(p.temperature);
-  std::vector<double> out;
-  double t = 0, s = s0;
-  for (double target : times) {
-    while (t < target) {
-      const double dt = std::min(h, target - t);
-      auto f = [&](double tt, double ss) { return ode_rate(p, table, ss, prog.at(tt), R); };
-      const double k1 = f(t, s), k2 = f(t + dt / 2, s + dt / 2 * k1),
-                   k3 = f(t + dt / 2, s + dt / 2 * k2), k4 = f(t + dt, s + dt * k3);
-      s += dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
-      t += dt;
-    }
-    out.push_back(s);
-  }
-  return out;
-}
 
 struct LatticeCase {
   const char* name;
@@ -81,7 +54,7 @@ TEST_P(LatticeSintering, FollowsOneContactOde) {
   }
   const auto& tables = shipped_equilibrium_surfaces();
   const std::vector<double> s_ode =
-      integrate_ode(p, lc.bcc ? tables.bcc : tables.sc, s0, R, times, 0.05);
+      test::integrate_one_contact(p, lc.bcc ? tables.bcc : tables.sc, s0, R, times, 0.05);
   // box edge over s: sc 4 spacings; bcc 3 cells of edge a = 2 d / sqrt(3)
   const double d_per_box = lc.bcc ? 6 / std::sqrt(3.0) * R : 4 * R;
   double worst = 0;

@@ -64,6 +64,11 @@ std::string params_fingerprint(const SimulationParams& p) {
     w.put(v);
   w.put(q.cg_max_iterations);
   w.put(static_cast<int>(q.integrator));
+  const ExplicitOptions& e = p.explicit_scheme;
+  w.put(static_cast<int>(e.mass_scaling));
+  for (double v : {e.mass_scale, e.max_step_strain, e.fixed_dt_s, e.max_dT_per_step_K, e.max_dt_s,
+                   e.background_drag, e.inertia_ratio_limit})
+    w.put(v);
   w.put(p.applied_pressure_Pa);
   w.put(p.neighbor_skin_fraction);
   w.put(p.sort_every_rebuilds);
@@ -98,7 +103,16 @@ void validate_params(const SimulationParams& p) {
   if (p.quasi_static.background_drag < 0) throw InputError("parameters: quasi_static.background_drag must be >= 0");
   if (p.quasi_static.cg_max_iterations < 1) throw InputError("parameters: quasi_static.cg_max_iterations must be >= 1");
   if (p.threads < 1) throw InputError("parameters: threads must be >= 1");
-  if (p.scheme != "quasi_static") throw InputError("parameters: scheme '" + p.scheme + "' is not available (only quasi_static)");
+  if (p.scheme != "quasi_static" && p.scheme != "explicit")
+    throw InputError("parameters: scheme '" + p.scheme + "' is unknown (quasi_static or explicit)");
+  const ExplicitOptions& e = p.explicit_scheme;
+  positive(e.mass_scale, "explicit.mass_scale");
+  positive(e.max_step_strain, "explicit.max_step_strain");
+  positive(e.max_dT_per_step_K, "explicit.max_dT_per_step_K");
+  positive(e.max_dt_s, "explicit.max_dt_s");
+  positive(e.inertia_ratio_limit, "explicit.inertia_ratio_limit");
+  if (e.fixed_dt_s < 0) throw InputError("parameters: explicit.fixed_dt_s must be >= 0");
+  if (e.background_drag < 0) throw InputError("parameters: explicit.background_drag must be >= 0");
   if (p.stop.density <= 0 && p.stop.time_s <= 0 && p.stop.steps <= 0)
     throw InputError("parameters: no stop criterion (stop.density, stop.time_s or stop.steps)");
 }
@@ -203,17 +217,24 @@ struct Simulation::Impl {
   }
 
   // Contacts, coordination, law and solve at positions xs, box L, time ts. Returns false on failure.
-  bool evaluate(const std::vector<Vec3>& xs, double L, double ts, Eigen::VectorXd& qs) {
+  // Contacts, coordination and the assembled system (law, rows, rhs) at positions xs, box L, time ts.
+  bool assemble_at(const std::vector<Vec3>& xs, double L, double ts, double drag_rel) {
     list.find_contacts(xs, r, L, contacts, threads);
     z.assign(n, 0);
     for (const auto& c : contacts) ++z[c.i], ++z[c.j];
     const double mean_z = n ? 2.0 * contacts.size() / n : 0;
     const ContactLaw law = ContactLaw::at(params.material, params.model, *tables, program.at(ts), mean_z);
-    sys.assemble(contacts, r, z, law, L * L * L, params.applied_pressure_Pa,
-                 params.quasi_static.background_drag, Preconditioner::block_jacobi, threads);
+    sys.assemble(contacts, r, z, law, L * L * L, params.applied_pressure_Pa, drag_rel,
+                 Preconditioner::block_jacobi, threads);
     law_evaluations += static_cast<long>(contacts.size());
     out_of_range_evaluations += sys.out_of_range;
     if (contacts.empty()) return fail(Failure::singular, "no contacts in the packing: nothing can sinter");
+    return true;
+  }
+
+  // Quasi-static: assemble and solve K q = b at (xs, L, ts).
+  bool evaluate(const std::vector<Vec3>& xs, double L, double ts, Eigen::VectorXd& qs) {
+    if (!assemble_at(xs, L, ts, params.quasi_static.background_drag)) return false;
     if (sys.singular_particle >= 0)
       return fail(Failure::singular, "particle " + std::to_string(id[sys.singular_particle]) +
                                          " has no resistance (no contacts and background_drag = 0)");
@@ -276,6 +297,7 @@ struct Simulation::Impl {
     s.contacts_lost = lost_since_sample;
     s.solver_iterations = last_solve.iterations;
     s.solver_residual = last_solve.residual;
+    s.inertia_ratio = inertia_ratio;
     s.background_drag_N_s_m = sys.drag;
     s.out_of_range_fraction = law_evaluations ? double(out_of_range_evaluations) / law_evaluations : 0;
     s.wall_s = wall_now();
@@ -298,20 +320,24 @@ struct Simulation::Impl {
            t - last.t_s >= params.output.every_time_s;
   }
 
-  // Time step from the solution: the largest contact displacement <= max_step_strain R*, the
-  // temperature change <= max_dT, and no step across a temperature breakpoint or the stop time.
-  double choose_dt(const Eigen::VectorXd& qs) const {
+  // Time step from velocities qs: the largest contact displacement <= max_step_strain R*, the
+  // temperature change <= max_dT, dt <= max_dt, and no step across a temperature breakpoint or the
+  // stop time.
+  double choose_dt(const Eigen::VectorXd& qs, double max_step_strain, double max_dT, double max_dt) const {
     double vmax_over_r = 0;
     for (std::size_t c = 0; c < sys.rows().size(); ++c) {
       const ContactRow& row = sys.rows()[c];
       const double rs = ContactLaw::effective_radius(r[row.i], r[row.j]);
       vmax_over_r = std::max(vmax_over_r, sys.relative_velocity(c, qs.data()).norm() / rs);
     }
-    const QuasiStaticOptions& o = params.quasi_static;
-    double dt = o.max_dt_s;
-    if (vmax_over_r > 0) dt = std::min(dt, o.max_step_strain / vmax_over_r);
+    double dt = max_dt;
+    if (vmax_over_r > 0) dt = std::min(dt, max_step_strain / vmax_over_r);
+    return cap_dt(dt, max_dT);
+  }
+
+  double cap_dt(double dt, double max_dT) const {
     const double rate = std::abs(program.rate_at(t));
-    if (rate > 0) dt = std::min(dt, o.max_dT_per_step_K / rate);
+    if (rate > 0) dt = std::min(dt, max_dT / rate);
     const double tb = program.next_breakpoint(t);
     if (tb - t > 0 && tb - t < dt) dt = tb - t;
     if (params.stop.time_s > 0 && params.stop.time_s - t > 0) dt = std::min(dt, params.stop.time_s - t);
@@ -341,6 +367,7 @@ struct Simulation::Impl {
 
   bool step() {
     if (stopped) return false;
+    if (params.scheme == "explicit") return explicit_step();
     ensure_list();
     if (!evaluate(x, box, t, q)) return false;
     count_contact_changes();
@@ -353,7 +380,8 @@ struct Simulation::Impl {
       stopped = true;
       return false;
     }
-    const double dt = choose_dt(q);
+    const QuasiStaticOptions& o = params.quasi_static;
+    const double dt = choose_dt(q, o.max_step_strain, o.max_dT_per_step_K, o.max_dt_s);
     if (!(dt > 1e-30 * std::max(1.0, t)) || !std::isfinite(dt))
       return fail(Failure::step_underflow, "time step underflow (dt = " + std::to_string(dt) + " s)");
     std::vector<Vec3> x1;
@@ -370,6 +398,133 @@ struct Simulation::Impl {
       q = q2;
     }
     const double rho0 = density();
+    x = std::move(x1);
+    box = L1;
+    const double t0 = t;
+    t += dt;
+    ++step_count;
+    record_crossings(t0, rho0, t, density());
+    return true;
+  }
+
+
+  // ---- explicit scheme: velocity Verlet with scaled masses (MODEL.md section 7) ----
+  Eigen::VectorXd inv_mass;        // per degree of freedom; 0 freezes a dof without resistance
+  double inertia_ratio = 0;
+
+  void compute_masses(double dt) {
+    const ExplicitOptions& o = params.explicit_scheme;
+    Eigen::VectorXd m(q.size());
+    if (o.mass_scaling == MassScaling::density) {
+      double msum = 0;
+      for (int i = 0; i < n; ++i) {
+        const double mi = o.mass_scale * params.material.solid_density_kg_m3 * 4.0 / 3.0 * kPi * r[i] * r[i] * r[i];
+        m.segment<3>(6 * i).setConstant(mi);
+        m.segment<3>(6 * i + 3).setConstant(0.4 * mi * r[i] * r[i]);
+        msum += mi;
+      }
+      m[m.size() - 1] = msum * box * box / 4;  // affine mode: sum m |x - centre|^2, uniform cube
+    } else {
+      // Traces of the diagonal damping blocks bound their largest eigenvalues.
+      std::vector<double> ta(n, 0), tc(n, 0);
+      double kbox = 0;
+      for (const ContactRow& row : sys.rows()) {
+        const double tr = row.eta_n + 2 * row.eta_t;
+        ta[row.i] += tr;
+        ta[row.j] += tr;
+        tc[row.i] += 2 * row.ai * row.ai * row.eta_t;
+        tc[row.j] += 2 * row.aj * row.aj * row.eta_t;
+        kbox += row.eta_n * row.len * row.len;
+      }
+      for (int i = 0; i < n; ++i) {
+        m.segment<3>(6 * i).setConstant(o.mass_scale * dt * (ta[i] + 3 * sys.drag));
+        m.segment<3>(6 * i + 3).setConstant(o.mass_scale * dt * (tc[i] + 3 * sys.drag * r[i] * r[i]));
+      }
+      m[m.size() - 1] = o.mass_scale * dt * (kbox + sys.drag_box);
+    }
+    inv_mass.resize(m.size());
+    for (Eigen::Index k = 0; k < m.size(); ++k) inv_mass[k] = m[k] > 0 ? 1 / m[k] : 0;
+  }
+
+  // f = b - K qs: the generalised force (minus the gradient of Phi) at velocities qs.
+  Eigen::VectorXd generalised_force(const Eigen::VectorXd& qs) const {
+    Eigen::VectorXd kq(qs.size());
+    sys.apply(qs.data(), kq.data());
+    return sys.rhs() - kq;
+  }
+
+  void remove_mean_translation(Eigen::VectorXd& qs) const {
+    Vec3 mean = Vec3::Zero();
+    for (int i = 0; i < n; ++i) mean += qs.segment<3>(6 * i);
+    mean /= std::max(1, n);
+    for (int i = 0; i < n; ++i) qs.segment<3>(6 * i) -= mean;
+  }
+
+  // One force evaluation per step (the usual DEM form of velocity Verlet with velocity-dependent
+  // forces): q holds the latest (half-step) velocities, f = b(x_n) - K(x_n) q,
+  //   q <- q + dt M^-1 f,   x <- x + dt q.
+  // For a damping mode lambda of M^-1 K the amplification is 1 - dt lambda: stable for
+  // dt < 2 / lambda_max (MODEL.md section 7).
+  bool explicit_step() {
+    const ExplicitOptions& o = params.explicit_scheme;
+    ensure_list();
+    if (!assemble_at(x, box, t, o.background_drag)) return false;
+    count_contact_changes();
+    const bool done = stop_criterion_met();
+    if (sample_due() || done) {
+      samples.push_back(make_sample());
+      formed_since_sample = lost_since_sample = 0;
+    }
+    if (done) {
+      stopped = true;
+      return false;
+    }
+    // Step: fixed, or from the larger of the current velocities and the single-particle relaxed
+    // estimate P^-1 b (the velocities start at rest).
+    double dt = 0;
+    Eigen::VectorXd est(q.size());  // also the kinetic-energy scale of the blow-up test
+    sys.precondition(sys.rhs().data(), est.data());
+    if (o.fixed_dt_s > 0) {
+      dt = cap_dt(o.fixed_dt_s, o.max_dT_per_step_K);
+    } else {
+      dt = std::min(choose_dt(q, o.max_step_strain, o.max_dT_per_step_K, o.max_dt_s),
+                    choose_dt(est, o.max_step_strain, o.max_dT_per_step_K, o.max_dt_s));
+    }
+    if (!(dt > 1e-30 * std::max(1.0, t)) || !std::isfinite(dt))
+      return fail(Failure::step_underflow, "time step underflow (dt = " + std::to_string(dt) + " s)");
+    compute_masses(dt);
+    Eigen::VectorXd q1 = q + dt * inv_mass.cwiseProduct(generalised_force(q));
+    remove_mean_translation(q1);
+    if (!q1.allFinite())
+      return fail(Failure::non_finite, "explicit step produced non-finite velocities (dt = " + std::to_string(dt) + " s)");
+    // Inertia ratio: |M dq/dt| over |b| on all degrees of freedom, torques scaled by 1/r_i and the
+    // box row by 1/L so that every entry is a force.
+    double inertial = 0, applied = 0;
+    for (Eigen::Index d = 0; d < q1.size(); ++d) {
+      const bool box_dof = d == q1.size() - 1;
+      const double scale = box_dof ? 1 / box : (d % 6 < 3 ? 1.0 : 1 / r[d / 6]);
+      const double m = inv_mass[d] > 0 ? 1 / inv_mass[d] : 0;
+      inertial += std::pow(scale * m * (q1[d] - q[d]) / dt, 2);
+      applied += std::pow(scale * sys.rhs()[d], 2);
+    }
+    inertia_ratio = applied > 0 ? std::sqrt(inertial / applied) : 0;
+    // Growing kinetic energy: far above that of the single-particle relaxed velocities P^-1 b,
+    // which bounds it within a stable transient.
+    double ke = 0, ke_ref = 0;
+    for (Eigen::Index d = 0; d < q1.size(); ++d)
+      if (inv_mass[d] > 0) ke += 0.5 * q1[d] * q1[d] / inv_mass[d], ke_ref += 0.5 * est[d] * est[d] / inv_mass[d];
+    if (ke > 1e4 * ke_ref && ke_ref > 0)
+      return fail(Failure::diverged, "explicit scheme unstable: kinetic energy " + std::to_string(ke / ke_ref) +
+                                         " times that of the relaxed velocities (dt = " + std::to_string(dt) + " s)");
+    if (inertia_ratio > o.inertia_ratio_limit)
+      return fail(Failure::diverged, "explicit scheme unstable: inertia ratio " + std::to_string(inertia_ratio) +
+                                         " exceeds " + std::to_string(o.inertia_ratio_limit) + " (dt = " +
+                                         std::to_string(dt) + " s)");
+    std::vector<Vec3> x1;
+    double L1 = 0;
+    advance(x, box, q1, dt, x1, L1);
+    const double rho0 = density();
+    q = std::move(q1);
     x = std::move(x1);
     box = L1;
     const double t0 = t;
@@ -417,6 +572,7 @@ struct Simulation::Impl {
     w.put_string(failure_message);
     w.put_string(stop_reason);
     w.put(volume_solid);
+    w.put(inertia_ratio);
     return w.finish_with_checksum();
   }
 
@@ -468,6 +624,7 @@ struct Simulation::Impl {
     failure_message = rd.get_string();
     stop_reason = rd.get_string();
     volume_solid = rd.get<double>();
+    inertia_ratio = rd.get<double>();
     if (!rd.at_end() || n < 0 || x.size() != std::size_t(n) || r.size() != std::size_t(n) ||
         id.size() != std::size_t(n) || q.size() != 6 * n + 1)
       throw InputError(path + ": inconsistent checkpoint contents");

@@ -59,6 +59,26 @@ struct QuasiStaticOptions {
   double max_dt_s = 60.0;             // absolute cap (a packing with no contact has no rate)
 };
 
+// Explicit scheme (MODEL.md section 7, "Newton's equations"): velocity Verlet with scaled masses.
+enum class MassScaling { adaptive, density };
+
+struct ExplicitOptions {
+  // adaptive: m_i = mass_scale dt tr(A_i), I_i = mass_scale dt tr(C_i) from the particle's diagonal
+  // damping blocks (translation A, rotation C), box mass mass_scale dt K_box: stable for
+  // mass_scale >= 3 by the bound lambda_max(M^-1 K) <= 6 / (mass_scale dt) (docs/model-choices.md).
+  // density: m_i = mass_scale rho_solid V_i, I_i = 0.4 m_i r_i^2 (the paper's mass scaling).
+  MassScaling mass_scaling = MassScaling::adaptive;
+  double mass_scale = 4;
+  double max_step_strain = 1e-3;    // adaptive dt, as in the quasi-static scheme
+  double fixed_dt_s = 0;            // > 0: fixed step instead
+  double max_dT_per_step_K = 2.0;
+  double max_dt_s = 60.0;
+  double background_drag = 1e-9;
+  double inertia_ratio_limit = 100;  // |M dq/dt| / |b| above this: "diverged" (~1 on the first
+                                     // step from rest, up to ~20 in stable transients, << 1 once
+                                     // the velocities have relaxed)
+};
+
 struct StopCriteria {
   double density = 0.90;              // stop when reached (<= 0: off)
   double time_s = 0;                  // stop at this time (<= 0: off)
@@ -76,6 +96,7 @@ struct SimulationParams {
   TemperatureProgramSpec temperature;
   std::string scheme = "quasi_static";
   QuasiStaticOptions quasi_static;
+  ExplicitOptions explicit_scheme;  // JSON key "explicit"
   double applied_pressure_Pa = 0;
   StopCriteria stop;
   OutputOptions output;
