@@ -18,7 +18,8 @@ json golden() {
 }  // namespace
 
 TEST(CanonicalJson, MatchesGoldenStringsAndHashes) {
-  for (const auto& c : golden()["cases"]) {
+  const json g = golden();  // a named copy: range-for does not extend a temporary's subobject
+  for (const auto& c : g["cases"]) {
     EXPECT_EQ(canonical_json(c["json"]), c["canonical"].get<std::string>());
     EXPECT_EQ(sha256_hex(canonical_json(c["json"])), c["sha256"].get<std::string>());
   }

@@ -43,6 +43,7 @@ TEST(ParamsJson, RoundTripIsExactAndTemperaturesComeBackAsGiven) {
     "temperature": {"start_C": 1234.5, "segments": [{"ramp_K_per_min": 7.3, "to_C": 1300.1},
                     {"hold_s": 600}, {"ramp_K_per_min": 3, "to_C": 1400}, {"hold_s": 0}]},
     "scheme": "explicit",
+    "explicit": {"mass_scaling": "density", "mass_scale": 1e6, "fixed_dt_s": 1e-3},
     "quasi_static": {"max_step_strain": 3e-4, "integrator": "heun", "cg_max_iterations": 500.0},
     "applied_pressure_Pa": -1e5, "stop": {"density": 0.8, "time_s": 100, "steps": 7},
     "output": {"every_density": 0.01, "every_time_s": 5},
@@ -57,7 +58,8 @@ TEST(ParamsJson, RoundTripIsExactAndTemperaturesComeBackAsGiven) {
   const json out = to_json(p);
   EXPECT_EQ(out["temperature"], in["temperature"]);  // exact: as given, not 1234.5000000000002
   EXPECT_EQ(to_json(simulation_params_from_json(out, "x")), out);
-  for (const char* key : {"material", "model", "quasi_static", "stop", "output"})
+  EXPECT_EQ(p.explicit_scheme.mass_scaling, MassScaling::density);
+  for (const char* key : {"material", "model", "quasi_static", "explicit", "stop", "output"})
     for (const auto& [k, v] : in[key].items()) EXPECT_EQ(out[key][k], v) << key << "." << k;
 }
 
@@ -98,8 +100,9 @@ TEST(ParamsJson, ErrorsNameFilePointerAndExpectation) {
       {R"({"temperature": {"segments": []}})",
        {"run.json: /temperature/segments: expected a non-empty array"}},
       {R"({"stop": {"density": 0}})", {"run.json: /stop: expected a stop criterion"}},
-      {R"({"explicit": {"mass_scaling": 1e6}})",
-       {"run.json: /explicit: expected no \"explicit\" object", "not implemented yet"}},
+      {R"({"explicit": {"mass_scaling": "huge"}})",
+       {"run.json: /explicit/mass_scaling: expected one of \"adaptive\" \"density\""}},
+      {R"({"explicit": {"dt": 1}})", {"run.json: /explicit/dt: expected one of the keys"}},
       {R"({"scheme": "implicit"})", {"run.json: /scheme: expected one of \"quasi_static\""}},
       {R"([1, 2])", {"run.json: (root): expected an object, got an array of 2"}},
   };
@@ -144,7 +147,8 @@ TEST(ParamsJson, StructSizesTripWireForNewFields) {
   EXPECT_EQ(sizeof(StopCriteria), 24u);
   EXPECT_EQ(sizeof(OutputOptions), 16u);
   EXPECT_EQ(sizeof(TemperatureSegment), 32u);
-  EXPECT_EQ(sizeof(SimulationParams), 312u);
+  EXPECT_EQ(sizeof(ExplicitOptions), 64u);
+  EXPECT_EQ(sizeof(SimulationParams), 376u);
   EXPECT_EQ(sizeof(PackingParams), 176u);
 }
 

@@ -127,6 +127,12 @@ TEST(Study, AddingAnAxisValueAddsExactlyTheNewRuns) {
   const auto axis_ids = run_ids(load(axis));
   EXPECT_EQ(axis_ids.size(), 16u);
   EXPECT_TRUE(std::includes(axis_ids.begin(), axis_ids.end(), old_ids.begin(), old_ids.end()));
+  // ... and so do more replicates (replicate 0 keeps its seed).
+  ojson reps = mini();
+  reps["replicates"] = 2;
+  const auto rep_ids = run_ids(load(reps));
+  EXPECT_EQ(rep_ids.size(), 16u);
+  EXPECT_TRUE(std::includes(rep_ids.begin(), rep_ids.end(), old_ids.begin(), old_ids.end()));
 }
 
 TEST(Study, ZipExcludeReplicatesAndOverridesCount) {
@@ -251,6 +257,9 @@ TEST(StudyErrors, EachClassOfBadInputNamesFileAndPointer) {
       {"bad generic axis value",
        patched([](ojson& d) { d["axes"]["quasi_static.max_step_strain"] = {1e-3, 0.5}; }),
        {"mini.json: /axes/quasi_static.max_step_strain/1: expected a number in (0, 0.1]"}},
+      {"two axes, one parameter", patched([](ojson& d) { d["axes"]["model.variant"] = ojson::array({"variable_z"}); }),
+       {"mini.json: /axes/model.variant: expected an axis of its own parameter, not one that axis "
+        "\"variant\" sets"}},
       {"threads axis", patched([](ojson& d) { d["axes"]["threads"] = {1, 2}; }),
        {"mini.json: /axes/threads: expected an axis that changes what a run computes"}},
       {"empty expansion", patched([](ojson& d) { d["exclude"] = ojson::parse(R"([{"z0": 4}, {"z0": 6}])"); }),
@@ -293,6 +302,24 @@ TEST(StudyErrors, SchemaDirectoryCanBeOverriddenAndMustExist) {
   ::unsetenv("SINTER_SCHEMA_DIR");
   EXPECT_NE(msg.find("/nonexistent-sinter-schemas/study.schema.json"), std::string::npos) << msg;
   EXPECT_EQ(error_of(mini()), "");
+}
+
+TEST(StudyErrors, ParamsFilesAreParsedStrictly) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("sinter-test-params-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "p.json").string();
+  std::ofstream(path) << R"({"stop": {"density": 0.8, "density": 0.85}})";
+  std::string msg;
+  try {
+    parse_json_file(path);
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  std::ofstream(path) << R"({"stop": {"density": 0.85}})";
+  EXPECT_EQ(simulation_params_from_json(parse_json_file(path), path).stop.density, 0.85);
+  std::filesystem::remove_all(dir);
+  EXPECT_NE(msg.find(path + ": /stop/density: expected each key once"), std::string::npos) << msg;
 }
 
 TEST(StudyErrors, MissingFileIsNamed) {

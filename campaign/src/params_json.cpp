@@ -31,6 +31,8 @@ const std::initializer_list<std::pair<const char*, TangentialLaw>> kTangentialLa
     {"martin", TangentialLaw::martin}, {"scaled_normal", TangentialLaw::scaled_normal}};
 const std::initializer_list<std::pair<const char*, Integrator>> kIntegrators{
     {"euler", Integrator::euler}, {"heun", Integrator::heun}};
+const std::initializer_list<std::pair<const char*, MassScaling>> kMassScaling{
+    {"adaptive", MassScaling::adaptive}, {"density", MassScaling::density}};
 const std::initializer_list<std::pair<const char*, SizeDistribution>> kDistributions{
     {"mono", SizeDistribution::mono}, {"lognormal", SizeDistribution::lognormal}};
 
@@ -149,6 +151,18 @@ void read_quasi_static(ObjectReader& r, QuasiStaticOptions& q) {
   r.finish();
 }
 
+void read_explicit(ObjectReader& r, ExplicitOptions& e) {
+  r.enumeration("mass_scaling", e.mass_scaling, kMassScaling);
+  r.number("mass_scale", e.mass_scale, detail::kPositive);
+  r.number("max_step_strain", e.max_step_strain, kStrain);
+  r.number("fixed_dt_s", e.fixed_dt_s, detail::kNonNegative);
+  r.number("max_dT_per_step_K", e.max_dT_per_step_K, detail::kPositive);
+  r.number("max_dt_s", e.max_dt_s, detail::kPositive);
+  r.number("background_drag", e.background_drag, detail::kNonNegative);
+  r.number("inertia_ratio_limit", e.inertia_ratio_limit, detail::kPositive);
+  r.finish();
+}
+
 json temperature_json(const TemperatureProgramSpec& t) {
   json segs = json::array();
   for (const auto& s : t.segments) {
@@ -181,11 +195,7 @@ void read_simulation_params(const json& j, const std::string& where, const std::
                 {{"quasi_static", std::string("quasi_static")},
                  {"explicit", std::string("explicit")}});
   section("quasi_static", [&](ObjectReader& s) { read_quasi_static(s, p.quasi_static); });
-  if (const json* v = r.raw("explicit"))
-    fail(where, r.pointer("explicit"),
-         "no \"explicit\" object: the explicit scheme's options are not implemented yet "
-         "(select the scheme with \"scheme\": \"explicit\")",
-         *v);
+  section("explicit", [&](ObjectReader& s) { read_explicit(s, p.explicit_scheme); });
   r.number("applied_pressure_Pa", p.applied_pressure_Pa, kAny);
   section("stop", [&](ObjectReader& s) {
     s.number("density", p.stop.density, kStopDensity);
@@ -269,6 +279,15 @@ json to_json(const SimulationParams& p) {
         {"background_drag", q.background_drag},
         {"integrator", enum_name(q.integrator, kIntegrators)},
         {"max_dt_s", q.max_dt_s}}},
+      {"explicit",
+       {{"mass_scaling", enum_name(p.explicit_scheme.mass_scaling, kMassScaling)},
+        {"mass_scale", p.explicit_scheme.mass_scale},
+        {"max_step_strain", p.explicit_scheme.max_step_strain},
+        {"fixed_dt_s", p.explicit_scheme.fixed_dt_s},
+        {"max_dT_per_step_K", p.explicit_scheme.max_dT_per_step_K},
+        {"max_dt_s", p.explicit_scheme.max_dt_s},
+        {"background_drag", p.explicit_scheme.background_drag},
+        {"inertia_ratio_limit", p.explicit_scheme.inertia_ratio_limit}}},
       {"applied_pressure_Pa", p.applied_pressure_Pa},
       {"stop", {{"density", p.stop.density}, {"time_s", p.stop.time_s}, {"steps", p.stop.steps}}},
       {"output",

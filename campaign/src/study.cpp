@@ -218,7 +218,17 @@ class StudyBuilder {
         fail(where_, a.pointer, "no \"replicate\" axis (set \"replicates\": N instead)",
              a.values);
       else a.path = split_path(name);
-      if (a.kind == AxisKind::run) check_run_axis_path(a, defaults);
+      if (a.kind == AxisKind::run) {
+        check_run_axis_path(a, defaults);
+        for (const auto& other : axes_)  // one parameter, one axis ("variant" is model.variant)
+          if (other.kind == AxisKind::run &&
+              std::equal(other.path.begin(),
+                         other.path.begin() + std::min(other.path.size(), a.path.size()),
+                         a.path.begin()))
+            fail(where_, a.pointer,
+                 "an axis of its own parameter, not one that axis \"" + other.name + "\" sets",
+                 "\"" + name + "\"");
+      }
       for (std::size_t i = 0; i < a.values.size(); ++i) {
         const std::string vp = pointer_append(a.pointer, i);
         if (find_value(a.values, a.values[i]) != i)
@@ -491,12 +501,20 @@ Study load_study_text(const std::string& text, const std::string& where) {
   return load(text, where, "");
 }
 
-Study load_study(const std::string& path) {
+namespace {
+std::string read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open the study file");
+  if (!in) throw InputError(path + ": cannot open the file");
   std::stringstream ss;
   ss << in.rdbuf();
-  return load(ss.str(), path, path);
+  return ss.str();
+}
+}  // namespace
+
+Study load_study(const std::string& path) { return load(read_file(path), path, path); }
+
+nlohmann::json parse_json_file(const std::string& path) {
+  return nlohmann::json(detail::parse_json_text(read_file(path), path));
 }
 
 }  // namespace sinter::campaign

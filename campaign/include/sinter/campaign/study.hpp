@@ -45,6 +45,10 @@ Study load_study(const std::string& path);
 // The same on a document already in memory; `where` names it in messages.
 Study load_study_text(const std::string& text, const std::string& where);
 
+// Reads a JSON file strictly (duplicate keys refused); errors name the file and the line and
+// column (malformed) or JSON Pointer (duplicate key). For --params files and the like.
+nlohmann::json parse_json_file(const std::string& path);
+
 // One row per run: index, a column per axis, the short run id and short packing id.
 std::string format_plan_table(const Study& study);
 // Ids as shown to people: the first 12 hex digits.
