@@ -169,3 +169,24 @@ TEST(CampaignCli, TimedOutRunsAreRetriedFromTheirCheckpoint) {
   EXPECT_GT(resumes, 0);
   EXPECT_LE(resumes, timeouts);
 }
+
+// Studies share packings by id; a packing file deleted from the work dir is generated again
+// instead of failing the runs that need it. Done runs are never redone.
+TEST(CampaignCli, SharedPackingIsRegeneratedWhenItsFileIsGone) {
+  TempDir t("shared");
+  const std::string a = t.file("a.json"), b = t.file("b.json"), db = t.file("s.db");
+  write_text(a, tiny_study_json("first", 1, 0.78));
+  write_text(b, tiny_study_json("second", 1, 0.79));  // same packings, other stop criterion
+  ASSERT_EQ(run_sinter({"campaign", "run", a, "--db", db, "-q"}, t.path).exit_code, 0);
+  for (const auto& f : fs::directory_iterator(t.path / "s.work" / "packings"))
+    if (f.path().extension() == ".sinp") fs::remove(f.path());
+  auto r = run_sinter({"campaign", "run", b, "--db", db}, t.path);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("generating it again"), std::string::npos) << r.err;
+  Db ro = Db::open(db, OpenMode::read_only);
+  EXPECT_EQ(scalar(ro, "SELECT count(*) FROM packings"), 2);
+  EXPECT_EQ(scalar(ro, "SELECT count(*) FROM packings WHERE status = 'done' AND attempts = 2"), 2);
+  EXPECT_EQ(scalar(ro, "SELECT count(*) FROM runs WHERE status = 'done'"), 8);
+  EXPECT_EQ(scalar(ro, "SELECT count(*) FROM runs WHERE study = 'first' AND attempts = 1"), 4);
+  EXPECT_EQ(scalar(ro, "SELECT count(*) FROM attempts WHERE outcome = 'done'"), 8 + 4);
+}

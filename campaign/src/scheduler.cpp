@@ -193,9 +193,14 @@ void Engine::launch(const ClaimedTask& t) {
     write_file_atomic(params, t.params);
     auto art = store_.packing_artifact(t.packing_id);
     if (!art) throw std::runtime_error("run " + t.id + ": its packing is not done");
+    const std::string packing = resolve(db_dir_, *art);
+    if (!fs::exists(packing)) {
+      print_event(fmt::format("packing file {} is missing: generating it again", packing));
+      store_.release_for_missing_packing(t, me_);
+      return;
+    }
     c.stderr_path = c.dir + "/stderr.log";
-    args = {exe_, "campaign", "run-one", "--params", params, "--packing",
-            resolve(db_dir_, *art), "--dir", c.dir, "--threads", threads,
+    args = {exe_, "campaign", "run-one", "--params", params, "--packing", packing, "--dir", c.dir, "--threads", threads,
             "--checkpoint-s", fmt::format("{}", o_.checkpoint_s)};
   } else {
     c.dir = (workdir_ / "packings").string();

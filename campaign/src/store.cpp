@@ -122,7 +122,11 @@ CREATE VIEW summaries AS
          s.failure_message, s.stop_reason, s.out_of_range_fraction, s.law_evaluations,
          s.cg_iterations_total, s.neighbor_rebuilds
   FROM run_summary s JOIN task t ON t.id = s.run_id;
-CREATE VIEW provenance AS SELECT p.task_id AS run_id, p.* FROM run_provenance p;
+CREATE VIEW provenance AS
+  SELECT task_id AS run_id, engine_version, model_version, git_describe, source_dir, compiler,
+         build_flags, host, kernel, cpu_model, cpu_count, jobs, threads_per_run, seed, study,
+         study_sha256, attempts, wall_s, user_s, sys_s, peak_rss_kb, sqlite_version, recorded_at
+  FROM run_provenance;
 CREATE VIEW packings AS
   SELECT id AS packing_id, status, attempts, failure_class, failure_message, artifact AS path,
          json_extract(params, '$.seed') AS seed, json_extract(params, '$.n_particles') AS n_particles,
@@ -668,6 +672,18 @@ void Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
           .bind(11, p.cpu_count).bind(12, p.jobs).bind(13, p.threads_per_run).bind(14, p.seed)
           .bind(15, p.study).bind(16, p.study_sha256).bind(17, p.sqlite_version).run();
     }
+  });
+}
+
+void Store::release_for_missing_packing(const ClaimedTask& run, const Owner& me) {
+  db_.write([&] {
+    db_.prepare("UPDATE task SET status = 'queued', artifact = NULL WHERE id = ? AND kind = 'packing'")
+        .bind(1, run.packing_id).run();
+    db_.prepare("DELETE FROM attempt WHERE task_id = ? AND attempt = ?").bind(1, run.id).bind(2, run.attempt).run();
+    db_.prepare("UPDATE task SET status = 'queued', attempts = attempts - 1, owner_pid = NULL, "
+                "owner_start_ticks = NULL, owner_boot_id = NULL, owner_host = NULL WHERE id = ? "
+                "AND owner_pid = ?")
+        .bind(1, run.id).bind(2, me.pid).run();
   });
 }
 

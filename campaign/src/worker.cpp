@@ -221,8 +221,10 @@ int run_one(const RunOneOptions& o) {
         fs::remove(result);
       }
     }
-    auto params = simulation_params_from_json(nlohmann::json::parse(read_text_file(o.params_path)),
-                                              o.params_path);
+    // Threads are an execution setting given by the engine, not part of the run's parameters.
+    auto doc = nlohmann::json::parse(read_text_file(o.params_path));
+    if (doc.is_object()) doc.erase("threads");
+    auto params = simulation_params_from_json(doc, o.params_path);
     params.threads = o.threads;
 
     std::optional<Simulation> sim;
@@ -288,8 +290,9 @@ int run_one(const RunOneOptions& o) {
 
 int make_packing(const MakePackingOptions& o) {
   return guarded("make-packing", o.params_path, [&] {
-    auto params = packing_params_from_json(nlohmann::json::parse(read_text_file(o.params_path)),
-                                           o.params_path);
+    auto doc = nlohmann::json::parse(read_text_file(o.params_path));
+    if (doc.is_object()) doc.erase("threads");
+    auto params = packing_params_from_json(doc, o.params_path);
     params.threads = o.threads;
     Configuration c = generate_packing(params);
     // Atomic: a temporary file with the same extension (the format follows it), then rename.

@@ -209,6 +209,8 @@ class Store {
                       const std::vector<Sample>* samples, const Summary* summary,
                       const ProvenanceInfo* prov, const std::string& artifact = {});
 
+  // The packing file of a claimed run is gone (work dir cleaned): regenerate it, then the run.
+  void release_for_missing_packing(const ClaimedTask& run, const Owner& me);
   // Fails the queued runs that need a packing which failed for good.
   int fail_runs_of_packing(const std::string& packing_id, const std::string& message);
 
