@@ -1,8 +1,8 @@
 // Speed benchmarks of the quasi-static solver (issue 2, "Speed"); numbers in docs/benchmarks.md.
 //
 //   BM_Assemble   QuasiStaticSystem::assemble (law + rows + incidence + rhs + preconditioner)
-//   BM_LawPass    the law pass of assemble alone (a copy of its first loop)
-//   BM_Incidence  the incidence-list build of assemble alone (a copy, serial as in assemble)
+//   BM_Stage      one stage of assemble: 1 law pass, 2 incidence + rhs, 3 preconditioner
+//   BM_AssembleLegacy  the previous assemble (6x6 LDLT), for before/after in one run
 //   BM_Apply      one CG iteration's operator work: apply (K q) + precondition
 //   BM_Solve      solve() to 1e-8, cold (q = 0) or warm (the previous step's solution)
 //   BM_Step       Simulation::step() on the same packings
@@ -69,16 +69,17 @@ void BM_Assemble(benchmark::State& st) {
   st.counters["out_of_range"] = static_cast<double>(sys.out_of_range);
 }
 
-// Args as BM_Assemble (pc ignored). The prototype of proto_assemble.hpp; its preconditioner and
-// rhs are compared with the solver's once (rel_diff_pc, rel_diff_rhs: relative 2-norm differences).
-void BM_AssembleProto(benchmark::State& st) {
+// Args as BM_Assemble (pc ignored). The previous solver assemble (proto_assemble.hpp, LDLT of
+// the 6x6 blocks), for before/after in one run; its preconditioner and rhs are compared with the
+// solver's once (rel_diff_pc, rel_diff_rhs: relative 2-norm differences).
+void BM_AssembleLegacy(benchmark::State& st) {
   const Fixture& fx = fixture(st.range(0), st.range(1), st.range(3), st.range(5));
   const int threads = st.range(2);
   const SimulationParams p;
-  ProtoSystem ps;
+  LegacySystem ps;
   auto run = [&] {
-    proto_assemble(ps, fx.contacts.list, fx.config.radius_m, fx.contacts.z, fx.law, fx.volume,
-                   p.applied_pressure_Pa, p.quasi_static.background_drag, threads);
+    legacy_assemble(ps, fx.contacts.list, fx.config.radius_m, fx.contacts.z, fx.law, fx.volume,
+                    p.applied_pressure_Pa, p.quasi_static.background_drag, threads);
   };
   run();
   for (auto _ : st) {
@@ -99,53 +100,27 @@ void BM_AssembleProto(benchmark::State& st) {
   st.counters["singular"] = ps.singular_particle;
 }
 
-// The first loop of assemble (law evaluation, row fill), serial, for the breakdown.
-void BM_LawPass(benchmark::State& st) {
-  const Fixture& fx = fixture(st.range(0), st.range(1), st.range(2), st.range(3));
-  const auto& cs = fx.contacts.list;
-  const auto& radius = fx.config.radius_m;
-  const auto& z = fx.contacts.z;
-  std::vector<ContactRow> rows(cs.size());
-  std::vector<double> fa(cs.size()), neck(cs.size());
+// Args: cells, Z, threads, order, stage, kind. One stage of QuasiStaticSystem::assemble on an
+// assembled system: 1 law pass (rows, F_a, c/R*), 2 incidence lists + rhs, 3 block-Jacobi
+// preconditioner (block sums + 6x6 inverses). 1 + 2 is the law+assembly loop of a matrix-free
+// operator (the issue's 20 ns floor); 3 is the extra of the block-Jacobi preconditioner.
+void BM_Stage(benchmark::State& st) {
+  const Fixture& fx = fixture(st.range(0), st.range(1), st.range(3), st.range(5));
+  const int threads = st.range(2), stage = st.range(4);
+  const SimulationParams p;
+  const double drag = p.quasi_static.background_drag;
+  QuasiStaticSystem sys;
+  assemble(sys, fx, Preconditioner::block_jacobi, threads);
   for (auto _ : st) {
-    for (std::size_t c = 0; c < cs.size(); ++c) {
-      const ContactGeometry& g = cs[c];
-      const double ri = radius[g.i], rj = radius[g.j], rij = g.rij;
-      const ContactCoefficients k = fx.law.evaluate(ri, rj, rij, z[g.i], z[g.j]);
-      const double inv = 1 / rij;
-      const double ai = (rij * rij + ri * ri - rj * rj) * 0.5 * inv;
-      rows[c] = {g.i, g.j, g.d.x() * inv, g.d.y() * inv, g.d.z() * inv, rij, ai, rij - ai, k.eta_n, k.eta_t};
-      fa[c] = k.sintering_force_N;
-      neck[c] = k.neck_ratio;
-    }
-    benchmark::DoNotOptimize(rows.data());
+    if (stage == 1) sys.assemble_law(fx.contacts.list, fx.config.radius_m, fx.contacts.z, fx.law, drag, threads);
+    if (stage == 2) sys.assemble_incidence_rhs(fx.config.radius_m, fx.volume, p.applied_pressure_Pa, drag);
+    if (stage == 3) sys.assemble_preconditioner(Preconditioner::block_jacobi);
+    benchmark::DoNotOptimize(sys.rhs().data());
     benchmark::ClobberMemory();
   }
   label(st, fx);
-  st.counters["s_per_contact"] = benchmark::Counter(cs.size(), kPerItem);
-}
-
-// The incidence-list build of assemble (counting sort of contact ends by particle), serial.
-void BM_Incidence(benchmark::State& st) {
-  const Fixture& fx = fixture(st.range(0), st.range(1), st.range(2), st.range(3));
-  const auto& cs = fx.contacts.list;
-  const int n = static_cast<int>(fx.config.size());
-  const long nc = static_cast<long>(cs.size());
-  std::vector<int> start, inc(2 * nc);
-  for (auto _ : st) {
-    start.assign(n + 1, 0);
-    for (const auto& g : cs) ++start[g.i + 1], ++start[g.j + 1];
-    for (int i = 0; i < n; ++i) start[i + 1] += start[i];
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (long c = 0; c < nc; ++c) {
-      inc[fill[cs[c].i]++] = static_cast<int>(c);
-      inc[fill[cs[c].j]++] = static_cast<int>(c) | (1 << 31);
-    }
-    benchmark::DoNotOptimize(inc.data());
-    benchmark::ClobberMemory();
-  }
-  label(st, fx);
-  st.counters["s_per_contact"] = benchmark::Counter(nc, kPerItem);
+  st.counters["s_per_contact"] = benchmark::Counter(fx.contacts.list.size(), kPerItem);
+  st.counters["s_per_particle"] = benchmark::Counter(fx.config.size(), kPerItem);
 }
 
 // Args: cells, Z, threads, order, pc. One apply + one precondition = the operator work of one
@@ -356,13 +331,17 @@ void OpArgs(benchmark::internal::Benchmark* b, bool wall) {
 }
 void OpArgsCpu(benchmark::internal::Benchmark* b) { OpArgs(b, false); }
 void OpArgsWall(benchmark::internal::Benchmark* b) { OpArgs(b, true); }
-void PhaseArgs(benchmark::internal::Benchmark* b) {
-  for (int cells : {14, 23})
-    for (int z : {6, 10})
-      for (int order : {0, 1}) b->Args({cells, z, order, 0});
-  for (int kind : {1, 2}) b->Args({14, 6, 0, kind});
-  b->Args({23, 6, 0, 1});
+void StageArgs(benchmark::internal::Benchmark* b, bool wall) {
+  for (int stage : {1, 2, 3})
+    for (int cells : {14, 23})
+      for (int z : {6, 10})
+        for (int threads : wall ? std::vector<int>{1, 2} : std::vector<int>{1})
+          b->Args({cells, z, threads, 0, stage, 0});
+  if (wall) return;
+  for (int stage : {1, 2, 3}) b->Args({23, 6, 1, 1, stage, 0}), b->Args({23, 6, 1, 0, stage, 1});
 }
+void StageArgsCpu(benchmark::internal::Benchmark* b) { StageArgs(b, false); }
+void StageArgsWall(benchmark::internal::Benchmark* b) { StageArgs(b, true); }
 void SolveArgs(benchmark::internal::Benchmark* b) {
   const int cases[][3] = {{6, 0, 0}, {10, 0, 0}, {6, 0, 1}, {6, 0, 2}, {6, 300, 1}, {6, 300, 2}};
   for (const auto& c : cases)
@@ -378,13 +357,14 @@ void StepArgs(benchmark::internal::Benchmark* b) {
 }
 
 const std::vector<std::string> kOpNames{"cells", "Z", "thr", "shuf", "jac", "gen"};
-const std::vector<std::string> kPhaseNames{"cells", "Z", "shuf", "gen"};
 BENCHMARK(BM_Assemble)->Apply(OpArgsCpu)->ArgNames(kOpNames)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Assemble)->Apply(OpArgsWall)->ArgNames(kOpNames)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_AssembleProto)->Apply(OpArgsCpu)->ArgNames(kOpNames)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_AssembleProto)->Apply(OpArgsWall)->ArgNames(kOpNames)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_LawPass)->Apply(PhaseArgs)->ArgNames(kPhaseNames)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Incidence)->Apply(PhaseArgs)->ArgNames(kPhaseNames)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AssembleLegacy)->Apply(OpArgsCpu)->ArgNames(kOpNames)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AssembleLegacy)->Apply(OpArgsWall)->ArgNames(kOpNames)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Stage)->Apply(StageArgsCpu)->ArgNames({"cells", "Z", "thr", "shuf", "stage", "gen"})
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Stage)->Apply(StageArgsWall)->ArgNames({"cells", "Z", "thr", "shuf", "stage", "gen"})
+    ->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Apply)->Apply(OpArgsCpu)->ArgNames(kOpNames)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Apply)->Apply(OpArgsWall)->ArgNames(kOpNames)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Solve)->Apply(SolveArgs)->ArgNames({"Z", "jac", "warm", "before", "gen"})

@@ -1,20 +1,13 @@
 #pragma once
-// Prototype of a faster QuasiStaticSystem::assemble, for measurement only (the solver's own
-// assemble is in solver/src/quasi_static.cpp; see docs/benchmarks.md for the proposal).
-// Same outputs (rows, sintering force, neck ratio, incidence lists, rhs, inverted 6x6 blocks);
-// two changes in the per-particle gather:
-//  1. accumulate the 21 distinct numbers of each diagonal block as sums of scalars
-//     (sum eta_t, sum (eta_n - eta_t) n n^T, sum +-a eta_t n, sum a^2 eta_t, sum a^2 eta_t n n^T)
-//     instead of adding three 3x3 matrices per contact end;
-//  2. invert the block by its 3x3 structure, [A C; C^T D] with C = [c]x skew: closed-form 3x3
-//     inverses of A and of the Schur complement S = D - C^T A^-1 C, instead of a pivoted 6x6
-//     LDLT on the scaled block and a solve against the identity.
-// Singularity test: the Cholesky pivots of the unit-diagonal scalings of A and S must exceed 1e-12
-// (the solver tests the pivoted LDLT pivots of the scaled 6x6 block against the same bound).
+// The solver's previous QuasiStaticSystem::assemble (until commit 34dd958: 3x3 Eigen block
+// updates per contact end, then a pivoted LDLT of each unit-diagonal-scaled 6x6 block solved
+// against the identity), kept for before/after ratios within one benchmark run
+// (BM_AssembleLegacy). Same outputs as the solver's assemble (rows, F_a, c/R*, incidence, rhs,
+// inverted blocks) up to round-off.
 #include <omp.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
-#include <Eigen/LU>
 #include <algorithm>
 #include <vector>
 
@@ -24,7 +17,7 @@
 
 namespace sinter::bench {
 
-struct ProtoSystem {
+struct LegacySystem {
   int n = 0;
   std::vector<ContactRow> rows;
   std::vector<double> fa, neck;
@@ -36,38 +29,15 @@ struct ProtoSystem {
   int singular_particle = -1;
 };
 
-inline std::pair<long, long> proto_chunk(long n, int tid, int nt) { return {n * tid / nt, n * (tid + 1) / nt}; }
+inline std::pair<long, long> legacy_chunk(long n, int tid, int nt) { return {n * tid / nt, n * (tid + 1) / nt}; }
 
-// Smallest Cholesky pivot of the unit-diagonal scaling of a symmetric 3x3 matrix (<= 0: not SPD).
-inline double min_scaled_pivot(const Eigen::Matrix3d& M, double det) {
-  if (!(M(0, 0) > 0 && M(1, 1) > 0 && M(2, 2) > 0)) return -1;
-  const double p2 = 1 - M(0, 1) * M(0, 1) / (M(0, 0) * M(1, 1));
-  const double p3 = det / (M(0, 0) * M(1, 1) * M(2, 2) * p2);
-  return std::min(p2, p3);
+inline Eigen::Matrix3d legacy_cross(const Vec3& n) {
+  Eigen::Matrix3d m;
+  m << 0, -n.z(), n.y(), n.z(), 0, -n.x(), -n.y(), n.x(), 0;
+  return m;
 }
 
-// Inverse of the SPD block [A C; C^T D], C = [c]x; false when (numerically) singular.
-inline bool invert_block(const Eigen::Matrix3d& A, const Vec3& c, const Eigen::Matrix3d& D,
-                         Eigen::Matrix<double, 6, 6>& out) {
-  const double detA = A.determinant();
-  if (!(min_scaled_pivot(A, detA) > 1e-12)) return false;
-  const Eigen::Matrix3d Ai = A.inverse();
-  Eigen::Matrix3d C;
-  C << 0, -c.z(), c.y(), c.z(), 0, -c.x(), -c.y(), c.x(), 0;
-  const Eigen::Matrix3d G = Ai * C;                  // A^-1 C
-  const Eigen::Matrix3d S = D - C.transpose() * G;   // Schur complement (SPD if the block is)
-  const double detS = S.determinant();
-  if (!(min_scaled_pivot(S, detS) > 1e-12)) return false;
-  const Eigen::Matrix3d Si = S.inverse();
-  const Eigen::Matrix3d H = G * Si;
-  out.block<3, 3>(0, 0) = Ai + H * G.transpose();
-  out.block<3, 3>(0, 3) = -H;
-  out.block<3, 3>(3, 0) = -H.transpose();
-  out.block<3, 3>(3, 3) = Si;
-  return true;
-}
-
-inline void proto_assemble(ProtoSystem& S, const std::vector<ContactGeometry>& contacts,
+inline void legacy_assemble(LegacySystem& S, const std::vector<ContactGeometry>& contacts,
                            const std::vector<double>& radius, const std::vector<int>& z,
                            const ContactLaw& law, double volume_m3, double pressure_Pa,
                            double drag_rel, int nthreads) {
@@ -82,7 +52,7 @@ inline void proto_assemble(ProtoSystem& S, const std::vector<ContactGeometry>& c
 #pragma omp parallel num_threads(nthreads)
   {
     const int tid = omp_get_thread_num();
-    const auto [c0, c1] = proto_chunk(nc, tid, omp_get_num_threads());
+    const auto [c0, c1] = legacy_chunk(nc, tid, omp_get_num_threads());
     long o = 0;
     double es = 0;
     for (long c = c0; c < c1; ++c) {
@@ -127,38 +97,43 @@ inline void proto_assemble(ProtoSystem& S, const std::vector<ContactGeometry>& c
 #pragma omp parallel num_threads(nthreads)
   {
     const int tid = omp_get_thread_num();
-    const auto [i0, i1] = proto_chunk(n, tid, omp_get_num_threads());
+    const auto [i0, i1] = legacy_chunk(n, tid, omp_get_num_threads());
     for (long i = i0; i < i1; ++i) {
-      double fx = 0, fy = 0, fz = 0, st = 0, sw = 0, cx = 0, cy = 0, cz = 0;
-      double u00 = 0, u01 = 0, u02 = 0, u11 = 0, u12 = 0, u22 = 0;  // sum (eta_n - eta_t) n n^T
-      double w00 = 0, w01 = 0, w02 = 0, w11 = 0, w12 = 0, w22 = 0;  // sum a^2 eta_t n n^T
+      Vec3 f = Vec3::Zero();
+      Eigen::Matrix<double, 6, 6> B = Eigen::Matrix<double, 6, 6>::Zero();
       for (int k = S.inc_start[i]; k < S.inc_start[i + 1]; ++k) {
         const int c = S.inc[k] & 0x7fffffff;
         const bool jside = S.inc[k] < 0;
         const ContactRow& r = S.rows[c];
-        const double nx = r.nx, ny = r.ny, nz = r.nz;
-        const double f = jside ? S.fa[c] : -S.fa[c];
-        fx += f * nx, fy += f * ny, fz += f * nz;
+        const Vec3 n(r.nx, r.ny, r.nz);
+        f += (jside ? S.fa[c] : -S.fa[c]) * n;
+        const Eigen::Matrix3d P = n * n.transpose();
+        const Eigen::Matrix3d T = Eigen::Matrix3d::Identity() - P;
         const double a = jside ? r.aj : r.ai;
-        const double e = r.eta_n - r.eta_t, g = a * a * r.eta_t, h = (jside ? a : -a) * r.eta_t;
-        st += r.eta_t;
-        sw += g;
-        cx += h * nx, cy += h * ny, cz += h * nz;
-        const double xx = nx * nx, xy = nx * ny, xz = nx * nz, yy = ny * ny, yz = ny * nz, zz = nz * nz;
-        u00 += e * xx, u01 += e * xy, u02 += e * xz, u11 += e * yy, u12 += e * yz, u22 += e * zz;
-        w00 += g * xx, w01 += g * xy, w02 += g * xz, w11 += g * yy, w12 += g * yz, w22 += g * zz;
+        B.block<3, 3>(0, 0) += r.eta_n * P + r.eta_t * T;
+        B.block<3, 3>(0, 3) += (jside ? a : -a) * r.eta_t * legacy_cross(n);
+        B.block<3, 3>(3, 3) += a * a * r.eta_t * T;
       }
-      S.b[6 * i] = -fx, S.b[6 * i + 1] = -fy, S.b[6 * i + 2] = -fz;
-      const double du = st + drag, dw = sw + drag * radius[i] * radius[i];
-      Eigen::Matrix3d A, D;
-      A << du + u00, u01, u02, u01, du + u11, u12, u02, u12, du + u22;
-      D << dw - w00, -w01, -w02, -w01, dw - w11, -w12, -w02, -w12, dw - w22;
-      if (!invert_block(A, Vec3(cx, cy, cz), D, S.pinv[i])) {
+      S.b.segment<3>(6 * i) = -f;
+      B.block<3, 3>(3, 0) = B.block<3, 3>(0, 3).transpose();
+      for (int d = 0; d < 3; ++d) B(d, d) += drag, B(d + 3, d + 3) += drag * radius[i] * radius[i];
+      const Eigen::Matrix<double, 6, 1> dg = B.diagonal();
+      if (!(dg.minCoeff() > 0)) {
         if (sing[tid] < 0) sing[tid] = static_cast<int>(i);
         S.pinv[i].setZero();
+        continue;
+      }
+      const Eigen::Matrix<double, 6, 1> sc = dg.cwiseSqrt().cwiseInverse();
+      const Eigen::Matrix<double, 6, 6> Bs = sc.asDiagonal() * B * sc.asDiagonal();
+      Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(Bs);
+      if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12)) {
+        if (sing[tid] < 0) sing[tid] = static_cast<int>(i);
+        S.pinv[i].setZero();
+      } else {
+        S.pinv[i] = sc.asDiagonal() * ldlt.solve(Eigen::Matrix<double, 6, 6>::Identity()) * sc.asDiagonal();
       }
     }
-    const auto [c0, c1] = proto_chunk(nc, tid, omp_get_num_threads());
+    const auto [c0, c1] = legacy_chunk(nc, tid, omp_get_num_threads());
     double kd = 0, kb = 0;
     for (long c = c0; c < c1; ++c) {
       kd += S.rows[c].eta_n * S.rows[c].len * S.rows[c].len;

@@ -79,7 +79,8 @@ void QuasiStaticSystem::assemble(const std::vector<ContactGeometry>& contacts,
 
 void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contacts,
                                      const std::vector<double>& radius, const std::vector<int>& z,
-                                     const ContactLaw& law, double drag_rel, int nthreads) {
+                                     const ContactLaw& law_in, double drag_rel, int nthreads) {
+  const ContactLaw law = law_in;  // a local copy: its fields cannot alias the rows written below
   threads = nthreads;
   n_ = static_cast<int>(radius.size());
   const long nc = static_cast<long>(contacts.size());

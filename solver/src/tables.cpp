@@ -64,19 +64,38 @@ SurfaceBranch::SurfaceBranch(const std::vector<double>& s, const std::vector<dou
   n_ = std::max(2, static_cast<int>(std::ceil((hi_ - lo_) / grid_step)) + 1);
   h_ = (hi_ - lo_) / (n_ - 1);
   inv_h_ = 1 / h_;
-  node_.resize(n_);
+  struct Node {
+    double X, dX, F, dF;
+  };
+  std::vector<Node> node(n_);
   for (int k = 0; k < n_; ++k) {
     const double sk = (k == n_ - 1) ? hi_ : lo_ + k * h_;
     const auto [x, dx] = hermite_at(s, X, mX, sk);
     const auto [f, df] = hermite_at(s, F, mF, sk);
-    node_[k] = {x, dx, f, df};
+    node[k] = {x, dx, f, df};
   }
+  // Cubic Hermite on each cell in powers of t: y0 + m0 t + (3 dy - 2 m0 - m1) t^2 + (m0 + m1 - 2 dy) t^3
+  // with dy = y1 - y0 and slopes m scaled by h. Cell n_ - 1 is the constant value at hi (s = hi
+  // exactly gives k = n_ - 1, t = 0).
+  auto cubic = [this](double y0, double d0, double y1, double d1, double* c) {
+    const double m0 = h_ * d0, m1 = h_ * d1, dy = y1 - y0;
+    c[0] = y0, c[1] = m0, c[2] = 3 * dy - 2 * m0 - m1, c[3] = m0 + m1 - 2 * dy;
+  };
+  cell_.assign(n_, Cell{});
+  for (int k = 0; k + 1 < n_; ++k) {
+    cubic(node[k].X, node[k].dX, node[k + 1].X, node[k + 1].dX, cell_[k].X);
+    cubic(node[k].F, node[k].dF, node[k + 1].F, node[k + 1].dF, cell_[k].F);
+  }
+  cell_[n_ - 1].X[0] = node.back().X;
+  cell_[n_ - 1].F[0] = node.back().F;
+  X_lo_ = node.front().X, F_lo_ = node.front().F, dX_lo_ = node.front().dX, dF_lo_ = node.front().dF;
+  X_hi_ = node.back().X, F_hi_ = node.back().F, dX_hi_ = node.back().dX, dF_hi_ = node.back().dF;
 }
 
 SurfacePoint SurfaceBranch::extrapolate(double s) const {
-  const Node& e = (s < lo_) ? node_.front() : node_.back();
-  const double ds = s - ((s < lo_) ? lo_ : hi_);
-  return {e.X + e.dX * ds, e.F + e.dF * ds, true};
+  if (s < lo_) return {X_lo_ + dX_lo_ * (s - lo_), F_lo_ + dF_lo_ * (s - lo_), true};
+  if (s > hi_) return {X_hi_ + dX_hi_ * (s - hi_), F_hi_ + dF_hi_ * (s - hi_), true};
+  return {std::nan(""), std::nan(""), true};  // NaN s: fails every comparison
 }
 
 EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {

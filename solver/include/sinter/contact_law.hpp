@@ -59,8 +59,10 @@ struct ContactLaw {
   // loop takes w from a small per-step table instead of evaluating the quartic per contact).
   ContactCoefficients evaluate_weighted(double ri, double rj, double rij, double z, double w) const {
     ContactCoefficients c;
-    const double r_star = effective_radius(ri, rj);
-    c.s = normalised_distance(ri, rj, rij, r_star);
+    // R* = 2 ri rj / (ri + rj) and 1/R* from one division (a few ulp from the quotients).
+    const double p = 2 * ri * rj, m = ri + rj, d = 1 / (p * m);
+    const double r_star = p * p * d, inv_r_star = m * m * d;
+    c.s = size_mapping == SizeMapping::overlap ? 2 - (m - rij) * inv_r_star : rij * inv_r_star;
     c.z = z;
     const SurfacePoint p6 = tables->sc(c.s), p8 = tables->bcc(c.s);
     c.neck_ratio = p6.X + (p8.X - p6.X) * w;
@@ -69,10 +71,9 @@ struct ContactLaw {
     c.neck_radius_m = c.neck_ratio * r_star;
     c.sintering_force_N = surface_energy_J_m2 * r_star * fhat;
     const double c2 = c.neck_radius_m * c.neck_radius_m;
-    c.eta_n = kPi * c2 * c2 * kinetic_factor / 8;
-    c.eta_t = tangential_law == TangentialLaw::martin
-                  ? mu * kPi * c2 * r_star * r_star * kinetic_factor / 8
-                  : mu * c.eta_n;
+    const double k8 = kPi * kinetic_factor / 8;  // loop-invariant when the law is a local copy
+    c.eta_n = c2 * c2 * k8;
+    c.eta_t = tangential_law == TangentialLaw::martin ? c2 * (r_star * r_star) * (mu * k8) : mu * c.eta_n;
     return c;
   }
 };

@@ -25,31 +25,28 @@ class SurfaceBranch {
   SurfaceBranch(const std::vector<double>& s, const std::vector<double>& X,
                 const std::vector<double>& F, double grid_step = 1e-4);
   SurfacePoint operator()(double s) const {
-    if (s < lo_ || s > hi_) return extrapolate(s);
+    if (!(s >= lo_ && s <= hi_)) return extrapolate(s);  // NaN too
     const double u = (s - lo_) * inv_h_;
-    int k = static_cast<int>(u);
-    if (k >= n_ - 1) k = n_ - 2;
+    const int k = static_cast<int>(u);  // <= n_ - 1: the last cell is the constant at hi
     const double t = u - k;
-    const Node& a = node_[k];
-    const Node& b = node_[k + 1];
-    // Cubic Hermite basis on [0, 1]; slopes are per unit s, so scale by h.
-    const double t2 = t * t, t3 = t2 * t;
-    const double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2,
-                 h11 = t3 - t2;
-    return {h00 * a.X + h10 * h_ * a.dX + h01 * b.X + h11 * h_ * b.dX,
-            h00 * a.F + h10 * h_ * a.dF + h01 * b.F + h11 * h_ * b.dF, false};
+    const Cell& c = cell_[k];
+    // The cubic Hermite interpolant of cell k in powers of t (Horner).
+    return {c.X[0] + t * (c.X[1] + t * (c.X[2] + t * c.X[3])),
+            c.F[0] + t * (c.F[1] + t * (c.F[2] + t * c.F[3])), false};
   }
   double lo() const { return lo_; }
   double hi() const { return hi_; }
 
  private:
-  struct Node {
-    double X, dX, F, dF;
+  struct alignas(64) Cell {
+    double X[4], F[4];  // cubic coefficients in t = (s - s_k) / h on [s_k, s_k+1]: one cache line
   };
   SurfacePoint extrapolate(double s) const;
   double lo_ = 0, hi_ = 0, h_ = 0, inv_h_ = 0;
-  int n_ = 0;
-  std::vector<Node> node_;
+  double X_lo_ = 0, F_lo_ = 0, X_hi_ = 0, F_hi_ = 0;
+  double dX_lo_ = 0, dF_lo_ = 0, dX_hi_ = 0, dF_hi_ = 0;  // end slopes (linear extrapolation)
+  int n_ = 0;                                             // grid nodes
+  std::vector<Cell> cell_;                                // n_ - 1 cells and the constant at hi
 };
 
 // One lattice: one or two branches split at s_jump (branch 0 below, branch 1 at and above).
