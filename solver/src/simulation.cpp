@@ -335,6 +335,11 @@ struct Simulation::Impl {
     return cap_dt(dt, max_dT);
   }
 
+  bool dt_ok(double dt) {
+    if (dt > 1e-30 * std::max(1.0, t) && std::isfinite(dt)) return true;
+    return fail(Failure::step_underflow, "time step underflow (dt = " + std::to_string(dt) + " s)");
+  }
+
   double cap_dt(double dt, double max_dT) const {
     const double rate = std::abs(program.rate_at(t));
     if (rate > 0) dt = std::min(dt, max_dT / rate);
@@ -365,25 +370,37 @@ struct Simulation::Impl {
     }
   }
 
-  bool step() {
-    if (stopped) return false;
-    if (params.scheme == "explicit") return explicit_step();
-    ensure_list();
-    if (!evaluate(x, box, t, q)) return false;
+  // After the evaluation at the start of a step (shared by both schemes): contact changes, the
+  // sample when due, and the stop test. Returns false when the run has stopped.
+  bool observe_and_continue() {
     count_contact_changes();
     const bool done = stop_criterion_met();
     if (sample_due() || done) {
       samples.push_back(make_sample());
       formed_since_sample = lost_since_sample = 0;
     }
-    if (done) {
-      stopped = true;
-      return false;
-    }
+    if (done) stopped = true;
+    return !done;
+  }
+
+  void commit_step(std::vector<Vec3> x1, double L1, double dt) {
+    const double rho0 = density(), t0 = t;
+    x = std::move(x1);
+    box = L1;
+    t += dt;
+    ++step_count;
+    record_crossings(t0, rho0, t, density());
+  }
+
+  bool step() {
+    if (stopped) return false;
+    if (params.scheme == "explicit") return explicit_step();
+    ensure_list();
+    if (!evaluate(x, box, t, q)) return false;
+    if (!observe_and_continue()) return false;
     const QuasiStaticOptions& o = params.quasi_static;
     const double dt = choose_dt(q, o.max_step_strain, o.max_dT_per_step_K, o.max_dt_s);
-    if (!(dt > 1e-30 * std::max(1.0, t)) || !std::isfinite(dt))
-      return fail(Failure::step_underflow, "time step underflow (dt = " + std::to_string(dt) + " s)");
+    if (!dt_ok(dt)) return false;
     std::vector<Vec3> x1;
     double L1 = 0;
     advance(x, box, q, dt, x1, L1);
@@ -397,13 +414,7 @@ struct Simulation::Impl {
       advance(x, box, qm, dt, x1, L1);
       q = q2;
     }
-    const double rho0 = density();
-    x = std::move(x1);
-    box = L1;
-    const double t0 = t;
-    t += dt;
-    ++step_count;
-    record_crossings(t0, rho0, t, density());
+    commit_step(std::move(x1), L1, dt);
     return true;
   }
 
@@ -469,16 +480,7 @@ struct Simulation::Impl {
     const ExplicitOptions& o = params.explicit_scheme;
     ensure_list();
     if (!assemble_at(x, box, t, o.background_drag)) return false;
-    count_contact_changes();
-    const bool done = stop_criterion_met();
-    if (sample_due() || done) {
-      samples.push_back(make_sample());
-      formed_since_sample = lost_since_sample = 0;
-    }
-    if (done) {
-      stopped = true;
-      return false;
-    }
+    if (!observe_and_continue()) return false;
     // Step: fixed, or from the larger of the current velocities and the single-particle relaxed
     // estimate P^-1 b (the velocities start at rest).
     double dt = 0;
@@ -490,8 +492,7 @@ struct Simulation::Impl {
       dt = std::min(choose_dt(q, o.max_step_strain, o.max_dT_per_step_K, o.max_dt_s),
                     choose_dt(est, o.max_step_strain, o.max_dT_per_step_K, o.max_dt_s));
     }
-    if (!(dt > 1e-30 * std::max(1.0, t)) || !std::isfinite(dt))
-      return fail(Failure::step_underflow, "time step underflow (dt = " + std::to_string(dt) + " s)");
+    if (!dt_ok(dt)) return false;
     compute_masses(dt);
     Eigen::VectorXd q1 = q + dt * inv_mass.cwiseProduct(generalised_force(q));
     remove_mean_translation(q1);
@@ -523,14 +524,8 @@ struct Simulation::Impl {
     std::vector<Vec3> x1;
     double L1 = 0;
     advance(x, box, q1, dt, x1, L1);
-    const double rho0 = density();
     q = std::move(q1);
-    x = std::move(x1);
-    box = L1;
-    const double t0 = t;
-    t += dt;
-    ++step_count;
-    record_crossings(t0, rho0, t, density());
+    commit_step(std::move(x1), L1, dt);
     return true;
   }
 
