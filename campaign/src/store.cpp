@@ -343,11 +343,14 @@ Db Db::open(const std::string& path, OpenMode mode) {
   // A read first: a non-SQLite or corrupt file fails here, before anything is written.
   std::int64_t version = 0, app_id = 0, objects = 0;
   try {
-    version = pragma_int(db, "user_version");
-    app_id = pragma_int(db, "application_id");
-    auto st = db.prepare("SELECT count(*) FROM sqlite_schema");
-    st.step();
-    objects = st.int64(0);
+    // One snapshot: another process may be creating the schema right now.
+    db.read([&] {
+      version = pragma_int(db, "user_version");
+      app_id = pragma_int(db, "application_id");
+      auto st = db.prepare("SELECT count(*) FROM sqlite_schema");
+      st.step();
+      objects = st.int64(0);
+    });
   } catch (const std::exception&) {
     throw InputError(fmt::format("{}: not a readable SQLite database ({})", path,
                                  sqlite3_errmsg(db.db_)));
