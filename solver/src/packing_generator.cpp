@@ -424,6 +424,13 @@ void validate_packing_params(const PackingParams& p) {
     bad("attraction_range must be in [contact_eta - 1, 2]");
   if (!(p.attraction_force > 0 && p.attraction_force < 0.1)) bad("attraction_force must be in (0, 0.1)");
   if (p.max_iterations < 1) bad("max_iterations must be positive");
+  if (!(p.removal_hold_force >= 0 && p.removal_hold_force < p.attraction_force))
+    bad("removal_hold_force must be in [0, attraction_force)");
+  if (!(p.step3_dt > 0 && p.step3_dt <= 0.4)) bad("step3_dt must be in (0, 0.4] (stability)");
+  if (!(p.step3_damping >= 0 && p.step3_damping < 10)) bad("step3_damping must be in [0, 10)");
+  if (p.growth_relax_budget < 10) bad("growth_relax_budget must be at least 10");
+  if (!(p.min_growth_increment > 0 && p.min_growth_increment <= 0.02))
+    bad("min_growth_increment must be in (0, 0.02]");
 }
 
 std::vector<double> draw_radii_m(const PackingParams& p) {
@@ -527,12 +534,15 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
     if (rr.converged) {
       scale = next;
       saved = s;
+      // Slow relaxation means jamming is near; past the contact band (Z = 0) that is enough.
+      if (scale >= p.contact_eta + 0.002 && rr.iterations > 1000) break;
       continue;
     }
     s = saved;  // jammed at this increment: retry smaller, stop when the increments are tiny
     nl.xref.clear();
     g *= 0.5;
-    if (g < p.min_growth_increment) break;
+    // Once the gaps exceed the contact band (Z = 0 after growth) growing further buys nothing.
+    if (scale >= p.contact_eta + 0.002 || g < p.min_growth_increment) break;
   }
   if (scale < 1) {
     throw UnreachablePacking("packing: the growth step jammed at " + fmt_double(scale) +
@@ -702,6 +712,14 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   m["param.growth_envelope"] = fmt_double(p.growth_envelope);
   m["param.attraction_range"] = fmt_double(p.attraction_range);
   m["param.attraction_force"] = fmt_double(p.attraction_force);
+  m["param.removal_hold_force"] = fmt_double(p.removal_hold_force);
+  m["param.step3_dt"] = fmt_double(p.step3_dt);
+  m["param.step3_damping"] = fmt_double(p.step3_damping);
+  m["param.growth_relax_budget"] = std::to_string(p.growth_relax_budget);
+  m["param.min_growth_increment"] = fmt_double(p.min_growth_increment);
+  m["param.max_iterations"] = std::to_string(p.max_iterations);
+  m["param.tolerances"] = fmt_double(p.density_tolerance) + "," + fmt_double(p.z_tolerance) + "," +
+                          fmt_double(p.max_overlap_fraction);
   m["seed"] = std::to_string(p.seed);
   m["threads"] = std::to_string(p.threads);
   m["density"] = fmt_double(rho);

@@ -38,7 +38,7 @@ struct PackingParams {
   double step3_dt = 0.2;                // step 3 damped dynamics: time step (mass 1, stiffness 1)
   double step3_damping = 0.02;          // step 3: global viscous damping rate
   double min_growth_increment = 1e-4;   // step 2: stop growing when increments fall below this
-  long growth_relax_budget = 5000;      // step 2: FIRE iterations per increment before it counts as jammed
+  long growth_relax_budget = 2000;      // step 2: FIRE iterations per increment before it counts as jammed
   long max_iterations = 400000;         // step 3 budget before giving up (UnreachablePacking)
 };
 
