@@ -13,38 +13,16 @@
 #include "sinter/campaign/provenance.hpp"
 #include "sinter/campaign/store.hpp"
 #include "sinter/campaign/study.hpp"
+#include "test_campaign_util.hpp"
 
 namespace fs = std::filesystem;
 using namespace sinter;
 using namespace sinter::campaign;
+using sinter::campaign::testing::listing;
+using sinter::campaign::testing::scalar;
+using sinter::campaign::testing::TempDir;
 
 namespace {
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() /
-           ("sinter-test-store-" + std::to_string(getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string file(const std::string& n) const { return (path / n).string(); }
-};
-
-std::int64_t scalar(Db& db, const std::string& sql) {
-  auto st = db.prepare(sql);
-  EXPECT_TRUE(st.step()) << sql;
-  return st.int64(0);
-}
-
-std::set<std::string> listing(const fs::path& dir) {
-  std::set<std::string> s;
-  for (const auto& e : fs::recursive_directory_iterator(dir))
-    s.insert(e.path().string() + ":" + (e.is_regular_file() ? std::to_string(e.file_size()) : "d"));
-  return s;
-}
 
 // A study built by hand (the store must not depend on the study file format).
 Study tiny_study(const std::string& name, const std::vector<std::string>& axes, int runs) {
@@ -83,7 +61,7 @@ Owner other_dead_owner() {
 }  // namespace
 
 TEST(Store, FreshDatabaseHasSchemaVersionWalAndViews) {
-  TempDir t;
+  TempDir t("store");
   Db db = Db::open(t.file("a.db"), OpenMode::read_write);
   EXPECT_EQ(scalar(db, "PRAGMA user_version"), kSchemaVersion);
   EXPECT_EQ(scalar(db, "PRAGMA application_id"), kApplicationId);
@@ -98,7 +76,7 @@ TEST(Store, FreshDatabaseHasSchemaVersionWalAndViews) {
 }
 
 TEST(Store, SeveralProcessesCreatingOneFreshFileAtOnce) {
-  TempDir t;
+  TempDir t("store");
   const std::string path = t.file("race.db");
   const int n = 8;
   std::vector<pid_t> kids;
@@ -130,7 +108,7 @@ TEST(Store, SeveralProcessesCreatingOneFreshFileAtOnce) {
 }
 
 TEST(Store, NonSqliteFileIsRefusedAndLeftUntouched) {
-  TempDir t;
+  TempDir t("store");
   const std::string path = t.file("notes.db");
   {
     std::ofstream f(path);
@@ -149,7 +127,7 @@ TEST(Store, NonSqliteFileIsRefusedAndLeftUntouched) {
 }
 
 TEST(Store, ForeignAndNewerDatabasesAreRefused) {
-  TempDir t;
+  TempDir t("store");
   {
     Db foreign;
     sqlite3* h = nullptr;
@@ -176,7 +154,7 @@ TEST(Store, ForeignAndNewerDatabasesAreRefused) {
 }
 
 TEST(Store, ReadOnlyOpenNeverWritesOrCreates) {
-  TempDir t;
+  TempDir t("store");
   EXPECT_THROW(Db::open(t.file("missing.db"), OpenMode::read_only), InputError);
   EXPECT_FALSE(fs::exists(t.file("missing.db")));
   { Store s(Db::open(t.file("a.db"), OpenMode::read_write)); s.set_meta("k", "v"); }
@@ -189,7 +167,7 @@ TEST(Store, ReadOnlyOpenNeverWritesOrCreates) {
 }
 
 TEST(Store, UnwritableOrMissingDirectoryGivesAClearError) {
-  TempDir t;
+  TempDir t("store");
   { std::ofstream f(t.file("plain.txt")); f << "x"; }
   auto before = listing(t.path);
   const std::string under_file = t.file("plain.txt") + "/a.db";
@@ -218,7 +196,7 @@ TEST(Store, NetworkFilesystemsAreRecognised) {
 }
 
 TEST(Store, RunsViewHasOneColumnPerAxisOfEveryStudy) {
-  TempDir t;
+  TempDir t("store");
   Store s(Db::open(t.file("a.db"), OpenMode::read_write));
   s.register_study(tiny_study("alpha", {"Z0", "variant"}, 3));
   s.register_study(tiny_study("beta", {"Z0", "seed"}, 2));
@@ -237,7 +215,7 @@ TEST(Store, RunsViewHasOneColumnPerAxisOfEveryStudy) {
 }
 
 TEST(Store, ClaimsArePackingFirstExclusiveAndTakenOverFromDeadEngines) {
-  TempDir t;
+  TempDir t("store");
   Store s(Db::open(t.file("a.db"), OpenMode::read_write));
   s.register_study(tiny_study("alpha", {"Z0"}, 2));
   Owner me = current_owner();
@@ -272,7 +250,7 @@ TEST(Store, ClaimsArePackingFirstExclusiveAndTakenOverFromDeadEngines) {
 }
 
 TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
-  TempDir t;
+  TempDir t("store");
   Store s(Db::open(t.file("a.db"), OpenMode::read_write));
   s.register_study(tiny_study("alpha", {"Z0"}, 1));
   Owner me = current_owner();
@@ -317,7 +295,7 @@ TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
 }
 
 TEST(Store, RetryableFailureRequeuesAndNonRetryableFailsTheRunsOfAPacking) {
-  TempDir t;
+  TempDir t("store");
   Store s(Db::open(t.file("a.db"), OpenMode::read_write));
   s.register_study(tiny_study("alpha", {"Z0"}, 2));
   Owner me = current_owner();
