@@ -24,7 +24,8 @@ namespace {
 
 struct Curve {
   std::string run_id, label;
-  int group = 0;
+  int group = 0;  // same label: same colour and dash
+  int color = 0, dash = 0;
   std::vector<std::array<double, 3>> points;  // t_s, density, mean_z
 };
 
@@ -106,7 +107,10 @@ std::string figure(const std::string& title, const std::string& xlabel, const st
   std::map<int, bool> titled;
   for (std::size_t k = 0; k < curves.size(); ++k) {
     const auto& c = curves[k];
-    s << (k ? ", \\\n     " : "") << "$d" << k << " using 1:2 with lines lw 1.5 lc " << (c.group + 1);
+    static const char* palette[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
+                                    "#e377c2", "#7f7f7f", "#bcbd22", "#17becf", "#000000", "#aec7e8"};
+    s << (k ? ", \\\n     " : "") << "$d" << k << " using 1:2 with lines lw 1.5 lc rgb '"
+      << palette[c.color % 12] << "' dt " << (c.dash % 5 + 1);
     if (!titled[c.group]) {
       s << " title " << gp_string(c.label);
       titled[c.group] = true;
@@ -136,7 +140,7 @@ std::vector<std::string> plot_campaign(const PlotOptions& o) {
                                        : fmt::format("{}: no study named '{}'", o.db_path, o.study));
     for (const auto& [study, axes] : names) {
       std::vector<Curve> curves;
-      std::map<std::string, int> groups;
+      std::map<std::string, int> groups, colors, dashes;
       auto runs = db.prepare(
           "SELECT m.run_id, m.axes FROM member m JOIN task t ON t.id = m.run_id "
           "WHERE m.study = ? AND EXISTS (SELECT 1 FROM sample s WHERE s.run_id = m.run_id) "
@@ -147,12 +151,21 @@ std::vector<std::string> plot_campaign(const PlotOptions& o) {
         Curve c;
         c.run_id = runs.text(0);
         auto ax = nlohmann::json::parse(runs.text(1));
-        std::string key;
+        // Colour by all axes but the last one shown, dash type by the last one (e.g. variant).
+        std::vector<std::string> shown;
         for (const auto& a : axes)
-          if (ax.contains(a) && !is_replicate_axis(a))
-            key += (key.empty() ? "" : ", ") + a + "=" + value_text(ax[a]);
+          if (ax.contains(a) && !is_replicate_axis(a)) shown.push_back(a);
+        std::string key, color_key;
+        for (std::size_t k = 0; k < shown.size(); ++k) {
+          std::string part = shown[k] + "=" + value_text(ax[shown[k]]);
+          key += (key.empty() ? "" : ", ") + part;
+          if (k + 1 < shown.size() || shown.size() == 1) color_key += part + ";";
+        }
         c.label = key.empty() ? "all runs" : key;
         c.group = groups.emplace(key, static_cast<int>(groups.size())).first->second;
+        c.color = colors.emplace(color_key, static_cast<int>(colors.size())).first->second;
+        std::string dash_key = shown.size() > 1 ? value_text(ax[shown.back()]) : "";
+        c.dash = dashes.emplace(dash_key, static_cast<int>(dashes.size())).first->second;
         pts.bind(1, c.run_id);
         while (pts.step()) c.points.push_back({pts.real(0), pts.real(1), pts.real(2)});
         pts.reset();
