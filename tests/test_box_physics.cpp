@@ -136,10 +136,7 @@ TEST(TemperatureInvariance, RampedRunEqualsIsothermalRunInEquivalentTime) {
   // against isothermal at T_ref = 1350 C, compared at equal equivalent time
   // Theta(t) = int phi(T(t')) dt' / phi(T_ref), phi = dDb / (k T).
   const double R = 75e-9;
-  Configuration c = test::sc_lattice(5, R, 1.99);
-  std::mt19937_64 rng(2);
-  std::uniform_real_distribution<double> u(-1, 1);
-  for (auto& x : c.position_m) x += Vec3(u(rng), u(rng), u(rng)) * 0.004 * R;
+  const Configuration c = test::jittered_sc_lattice(5, R, 1.99, 0.004, 2);
   SimulationParams ramp;
   ramp.stop.density = 0.76;
   ramp.quasi_static.integrator = Integrator::heun;

@@ -15,13 +15,7 @@ using namespace sinter;
 
 namespace {
 
-Configuration jittered_sc(unsigned seed) {
-  Configuration c = test::sc_lattice(6, 75e-9, 1.99);
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-1, 1);
-  for (auto& x : c.position_m) x += Vec3(u(rng), u(rng), u(rng)) * 0.004 * 75e-9;
-  return c;
-}
+Configuration jittered_sc(unsigned seed) { return test::jittered_sc_lattice(6, 75e-9, 1.99, 0.004, seed); }
 
 SimulationParams params() {
   SimulationParams p;

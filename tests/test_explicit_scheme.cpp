@@ -74,10 +74,7 @@ TEST(ExplicitScheme, StabilityLimitMatchesTwoOverLambdaMax) {
   // Fixed (density-scaled) masses, fixed steps: the step at which the run blows up against
   // 2 / lambda_max(M^-1 K) of the assembled damping matrix at t = 0 (power iteration).
   const double R = 75e-9;
-  Configuration c = test::sc_lattice(4, R, 1.99);
-  std::mt19937_64 rng(4);
-  std::uniform_real_distribution<double> u(-1, 1);
-  for (auto& x : c.position_m) x += Vec3(u(rng), u(rng), u(rng)) * 0.004 * R;
+  const Configuration c = test::jittered_sc_lattice(4, R, 1.99, 0.004, 4);
   SimulationParams p = explicit_params(1e-3);
   p.explicit_scheme.mass_scaling = MassScaling::density;
   p.explicit_scheme.mass_scale = 1e17;  // steps short against the sintering time: K barely changes in a run

@@ -20,6 +20,16 @@ inline Configuration sc_lattice(int n, double R, double s) {
   return c;
 }
 
+// Simple cubic with every centre displaced uniformly in [-a, a]^3 R: tangential motion and
+// rotations appear while Z stays 6.
+inline Configuration jittered_sc_lattice(int n, double R, double s, double a, unsigned seed) {
+  Configuration c = sc_lattice(n, R, s);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (auto& x : c.position_m) x += Vec3(u(rng), u(rng), u(rng)) * a * R;
+  return c;
+}
+
 // Body-centred cubic: 2 n^3 spheres, nearest-neighbour distance s R.
 inline Configuration bcc_lattice(int n, double R, double s) {
   Configuration c;
