@@ -2,6 +2,7 @@
 // variants, less the samples the generator cannot reach yet) end to end: every run done, integrity ok, curves and summaries present, the db
 // readable by the plain `sqlite3` client, a second `campaign run` starts nothing.
 #include <cstdio>
+#include <string>
 
 #include "sinter/campaign/store.hpp"
 #include "test_campaign_util.hpp"
@@ -42,11 +43,11 @@ TEST(CiMiniCampaign, RunsEndToEnd) {
                                "AND peak_rss_kb > 0 AND seed IS NOT NULL"), runs);
 
   // The plain sqlite3 client reads the documented views.
-  EXPECT_EQ(sqlite3_cli(db, "SELECT count(*) FROM runs WHERE status = 'done'"), "16");
+  EXPECT_EQ(sqlite3_cli(db, "SELECT count(*) FROM runs WHERE status = 'done'"), std::to_string(runs));
   EXPECT_EQ(sqlite3_cli(db, "PRAGMA integrity_check"), "ok");
   EXPECT_EQ(sqlite3_cli(db, "SELECT count(*) FROM summaries s JOIN runs r USING (run_id) "
                             "WHERE r.setup IS NOT NULL AND r.z0 IS NOT NULL AND r.variant IS NOT NULL"),
-            "16");
+            std::to_string(runs));
 
   auto v = run_sinter({"campaign", "verify", "--db", db}, t.path);
   EXPECT_EQ(v.exit_code, 0) << v.out << v.err;
