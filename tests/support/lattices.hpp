@@ -45,22 +45,26 @@ inline Configuration bcc_lattice(int n, double R, double s) {
   return c;
 }
 
-// Random overlapping-allowed spheres, log-normal radii (median R, sigma), at density rho, then
-// pulled together so that many pairs are within the contact criterion: a cheap stand-in for a
-// green packing in tests of the law and the assembly (not a physical packing).
+// n log-normal radii (median R, SD sigma of ln r, clipped at +-3 sigma); adds their volume to vol.
+inline std::vector<double> clipped_lognormal_radii(std::mt19937_64& rng, int n, double R, double sigma, double& vol) {
+  std::normal_distribution<double> g(0, 1);
+  std::vector<double> radii;
+  for (int i = 0; i < n; ++i) {
+    const double z = std::max(-3.0, std::min(3.0, g(rng)));
+    radii.push_back(R * std::exp(sigma * z));
+    vol += 4.0 / 3.0 * 3.14159265358979 * std::pow(radii.back(), 3);
+  }
+  return radii;
+}
+
+// Random spheres, overlaps allowed, log-normal radii, at density rho: a cheap stand-in for a
+// packing in tests of contact counting (not a physical packing).
 inline Configuration random_packing(int n, double R, double sigma, double rho, unsigned seed) {
   std::mt19937_64 rng(seed);
-  std::normal_distribution<double> g(0, 1);
   std::uniform_real_distribution<double> u(0, 1);
   Configuration c;
   double vol = 0;
-  for (int i = 0; i < n; ++i) {
-    double z = g(rng);
-    z = std::max(-3.0, std::min(3.0, z));
-    const double r = R * std::exp(sigma * z);
-    c.radius_m.push_back(r);
-    vol += 4.0 / 3.0 * 3.14159265358979 * r * r * r;
-  }
+  c.radius_m = clipped_lognormal_radii(rng, n, R, sigma, vol);
   c.box_m = std::cbrt(vol / rho);
   for (int i = 0; i < n; ++i) c.position_m.push_back(Vec3(u(rng), u(rng), u(rng)) * c.box_m);
   return c;
@@ -75,12 +79,7 @@ inline Configuration contact_packing(int n, double R, double sigma, double rho, 
   std::uniform_real_distribution<double> u(0, 1);
   Configuration c;
   double vol = 0;
-  std::vector<double> radii;
-  for (int i = 0; i < n; ++i) {
-    const double z = std::max(-3.0, std::min(3.0, g(rng)));
-    radii.push_back(R * std::exp(sigma * z));
-    vol += 4.0 / 3.0 * 3.14159265358979 * std::pow(radii.back(), 3);
-  }
+  const std::vector<double> radii = clipped_lognormal_radii(rng, n, R, sigma, vol);
   c.box_m = std::cbrt(vol / rho);
   c.position_m.push_back(Vec3(u(rng), u(rng), u(rng)) * c.box_m);
   c.radius_m.push_back(radii[0]);
