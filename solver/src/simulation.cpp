@@ -320,15 +320,18 @@ struct Simulation::Impl {
            t - last.t_s >= params.output.every_time_s;
   }
 
-  // Time step from velocities qs: the largest contact displacement <= max_step_strain R*, the
-  // temperature change <= max_dT, dt <= max_dt, and no step across a temperature breakpoint or the
-  // stop time.
-  double choose_dt(const Eigen::VectorXd& qs, double max_step_strain, double max_dT, double max_dt) const {
+  // Time step from velocities qs (and, if given, a second velocity field qs2: the smaller step
+  // of the two, in one pass over the contacts): the largest contact displacement <=
+  // max_step_strain R*, the temperature change <= max_dT, dt <= max_dt, and no step across a
+  // temperature breakpoint or the stop time.
+  double choose_dt(const Eigen::VectorXd& qs, double max_step_strain, double max_dT, double max_dt,
+                   const Eigen::VectorXd* qs2 = nullptr) const {
     double vmax_over_r = 0;
     for (std::size_t c = 0; c < sys.rows().size(); ++c) {
       const ContactRow& row = sys.rows()[c];
-      const double rs = ContactLaw::effective_radius(r[row.i], r[row.j]);
-      vmax_over_r = std::max(vmax_over_r, sys.relative_velocity(c, qs.data()).norm() / rs);
+      double v = sys.relative_velocity(c, qs.data()).norm();
+      if (qs2) v = std::max(v, sys.relative_velocity(c, qs2->data()).norm());
+      vmax_over_r = std::max(vmax_over_r, v / ContactLaw::effective_radius(r[row.i], r[row.j]));
     }
     double dt = max_dt;
     if (vmax_over_r > 0) dt = std::min(dt, max_step_strain / vmax_over_r);
@@ -489,8 +492,7 @@ struct Simulation::Impl {
     if (o.fixed_dt_s > 0) {
       dt = cap_dt(o.fixed_dt_s, o.max_dT_per_step_K);
     } else {
-      dt = std::min(choose_dt(q, o.max_step_strain, o.max_dT_per_step_K, o.max_dt_s),
-                    choose_dt(est, o.max_step_strain, o.max_dT_per_step_K, o.max_dt_s));
+      dt = choose_dt(q, o.max_step_strain, o.max_dT_per_step_K, o.max_dt_s, &est);
     }
     if (!dt_ok(dt)) return false;
     compute_masses(dt);
