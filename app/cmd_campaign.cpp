@@ -202,17 +202,19 @@ void register_campaign(CLI::App& app) {
   }
   // ---- export
   {
-    auto db = std::make_shared<std::string>();
-    auto format = std::make_shared<std::string>("csv");
-    auto out = std::make_shared<std::string>("results");
-    auto views = std::make_shared<std::vector<std::string>>();
+    // One struct owned by the callback: CLI11 writes into these after this scope has ended.
+    struct ExportOptions {
+      std::string db, format = "csv", out = "results";
+      std::vector<std::string> views;
+    };
+    auto o = std::make_shared<ExportOptions>();
     auto* c = app.add_subcommand("export", "Export the views of a campaign store");
-    c->add_option("db", *db, "SQLite store")->required();
-    c->add_option("--format", *format, "Output format")->check(CLI::IsMember({"csv"}));
-    c->add_option("--out", *out, "Output directory");
-    c->add_option("--views", *views, "Views to export (default: all documented)")->delimiter(',');
-    c->callback([db, out, views] {
-      for (const auto& f : export_csv(*db, *out, *views)) std::printf("%s\n", f.c_str());
+    c->add_option("db", o->db, "SQLite store")->required();
+    c->add_option("--format", o->format, "Output format")->check(CLI::IsMember({"csv"}));
+    c->add_option("--out", o->out, "Output directory");
+    c->add_option("--views", o->views, "Views to export (default: all documented)")->delimiter(',');
+    c->callback([o] {
+      for (const auto& f : export_csv(o->db, o->out, o->views)) std::printf("%s\n", f.c_str());
     });
   }
   // ---- plot

@@ -65,11 +65,9 @@ inline std::string slurp(const std::string& path) {
   return s.str();
 }
 
-// Starts `sinter args...` with stdout/stderr to files; returns the pid.
-inline pid_t spawn_sinter(const std::vector<std::string>& args, const std::string& out,
-                          const std::string& err) {
-  std::vector<std::string> all{SINTER_BINARY};
-  all.insert(all.end(), args.begin(), args.end());
+// Starts the program all[0] (an absolute path) with stdout/stderr to files; returns the pid.
+inline pid_t spawn_program(std::vector<std::string> all, const std::string& out,
+                           const std::string& err) {
   pid_t pid = fork();
   if (pid == 0) {
     FILE* o = std::freopen(out.c_str(), "w", stdout);
@@ -83,6 +81,14 @@ inline pid_t spawn_sinter(const std::vector<std::string>& args, const std::strin
     _exit(127);
   }
   return pid;
+}
+
+// Starts `sinter args...` with stdout/stderr to files; returns the pid.
+inline pid_t spawn_sinter(const std::vector<std::string>& args, const std::string& out,
+                          const std::string& err) {
+  std::vector<std::string> all{SINTER_BINARY};
+  all.insert(all.end(), args.begin(), args.end());
+  return spawn_program(std::move(all), out, err);
 }
 
 // Waits for `pid` up to `limit_s`; kills it and fails the test if it does not end.

@@ -351,9 +351,10 @@ Db Db::open(const std::string& path, OpenMode mode) {
       st.step();
       objects = st.int64(0);
     });
-  } catch (const std::exception&) {
-    throw InputError(fmt::format("{}: not a readable SQLite database ({})", path,
-                                 sqlite3_errmsg(db.db_)));
+  } catch (const std::exception& e) {
+    std::string why = e.what();  // SQLite's own message; it may start with the path already
+    if (why.rfind(path + ": ", 0) == 0) why.erase(0, path.size() + 2);
+    throw InputError(fmt::format("{}: not a readable SQLite database ({})", path, why));
   }
   if ((version > 0 || objects > 0) && app_id != kApplicationId)
     throw InputError(fmt::format(
