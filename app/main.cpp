@@ -10,6 +10,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   sinter::app::register_simulate(app);
   sinter::app::register_pack(app);
+  sinter::app::register_law(app);
   sinter::app::register_campaign(app);
   try {
     app.parse(argc, argv);

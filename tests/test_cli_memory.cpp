@@ -47,6 +47,7 @@ TEST(CliMemory, EverySubcommandParsesWithoutMemoryErrors) {
        "--median-radius-nm", "75", "--sigma-ln", "0.3", "--truncation", "3", "--eta", "1.008",
        "--seed", "2", "--threads", "1", "--attraction-force", "0.001", "--attraction-range", "0.25",
        "--growth-envelope", "0.02", "--max-iterations", "10", "--out", t.file("p.sinp"), "--quiet"},
+      {"law", "--z", "4,30", "--s-min", "1.6", "--s-max", "2", "--points", "3"},
       {"simulate", "--packing", db, "--params", study, "--out", t.file("o.csv"), "--checkpoint",
        t.file("c.ckpt"), "--threads", "1"},
   };
@@ -60,7 +61,8 @@ TEST(CliMemory, EverySubcommandParsesWithoutMemoryErrors) {
     EXPECT_TRUE(r.exit_code > 0 && r.exit_code < 128) << "sinter " << line << "exit " << r.exit_code;
     const bool names_input = r.err.find(db) != std::string::npos ||
                              r.err.find(study) != std::string::npos ||
-                             (args[0] == "pack" && r.err.find("density") != std::string::npos);
+                             (args[0] == "pack" && r.err.find("density") != std::string::npos) ||
+                             (args[0] == "law" && r.err.find("Z must be") != std::string::npos);
     EXPECT_TRUE(names_input) << "sinter " << line << ":\n" << r.err;
   }
 }

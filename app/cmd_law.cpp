@@ -1,0 +1,54 @@
+// `sinter law`: the contact law as the solver evaluates it (shipped tables + Z blending), for
+// equal spheres, as CSV: what Figure 2 of the paper plots, and a check of the tables by eye.
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <vector>
+
+#include "commands.hpp"
+#include "sinter/contact_law.hpp"
+#include "sinter/types.hpp"
+
+namespace sinter::app {
+
+namespace {
+struct LawOptions {
+  std::vector<double> z{4, 6, 8, 10};
+  double s_min = 1.60, s_max = 2.06;
+  int points = 231;
+};
+
+void run_law(const LawOptions& o) {
+  if (!(o.s_min > 0 && o.s_max > o.s_min)) throw InputError("sinter law: need 0 < --s-min < --s-max");
+  if (o.points < 2) throw InputError("sinter law: --points must be at least 2");
+  for (double z : o.z)
+    if (!(z >= 0 && z <= 20)) throw InputError("sinter law: Z must be in [0, 20]");
+  const Material m;
+  ModelOptions opt;  // pair_mean with z_i = z_j = Z: the law's Z is Z itself
+  const auto& tables = shipped_equilibrium_surfaces();
+  const ContactLaw law = ContactLaw::at(m, opt, tables, 1500, 6);
+  const double R = 1;  // X and Fhat are dimensionless; any radius gives the same numbers
+  std::printf("z,s,porosity_bcc,weight,X,Fhat,out_of_range\n");
+  for (double z : o.z)
+    for (int k = 0; k < o.points; ++k) {
+      const double s = o.s_min + (o.s_max - o.s_min) * k / (o.points - 1);
+      const ContactCoefficients c = law.evaluate(R, R, s * R, z, z);
+      // The paper's porosity of a bcc array at centre distance s (psi60-README.md).
+      const double porosity = 1 - kPi * std::sqrt(3.0) / (s * s * s);
+      std::printf("%g,%.6f,%.6f,%.6f,%.8g,%.8g,%d\n", z, s, porosity, z_blend_weight(z), c.neck_ratio,
+                  c.sintering_force_N / (m.surface_energy_J_m2 * R), c.out_of_range ? 1 : 0);
+    }
+}
+}  // namespace
+
+void register_law(CLI::App& app) {
+  auto o = std::make_shared<LawOptions>();
+  auto* c = app.add_subcommand("law", "The contact law X(s, Z) and Fhat(s, Z) for equal spheres, as CSV");
+  c->add_option("--z", o->z, "Coordination numbers")->delimiter(',');
+  c->add_option("--s-min", o->s_min, "Smallest s = d/R");
+  c->add_option("--s-max", o->s_max, "Largest s");
+  c->add_option("--points", o->points, "Points per Z");
+  c->callback([o] { run_law(*o); });
+}
+
+}  // namespace sinter::app
