@@ -1,0 +1,276 @@
+#!/usr/bin/env python3
+"""Accuracy against cost of the time-stepping schemes, from a campaign database only.
+
+    python3 tools/convergence-figure.py [--db results/convergence.db]
+                                        [--study convergence] [--out results/convergence]
+
+Reference: the finished quasi-static run with the smallest max_step_strain (ties: the smallest
+cg_tolerance, then Heun). For every other run of the study:
+  - drho_max: max |rho(t) - rho_ref(t)| over the samples of the run and of the reference within
+    their common time range (each curve linearly interpolated in time at the other's samples);
+  - t80 error: |t_0.80 - t_0.80,ref| / t_0.80,ref (relative; time_to_080_s of the summaries);
+  - cost: wall and user CPU time (provenance), force evaluations (assemblies of the contact law
+    and the system) and matrix products (applications of the damping operator K):
+      quasi-static: assemblies = solves = (steps + 1) x (1 for Euler, 2 for Heun, the last
+      evaluation being the one at which the stop criterion is met, Heun's corrector not run);
+      products = cg_iterations_total + solves (Eigen's CG: one product for the initial residual of
+      the warm start, one per iteration);
+      explicit: assemblies = steps + 1, products = steps (one b - K q per step).
+Writes OUT/convergence.csv, OUT/convergence.md and OUT/accuracy-cost.png (gnuplot, two panels:
+drho_max against wall time and against matrix products; a line per scheme and swept parameter;
+failed runs marked at the top of each panel with their failure class).
+"""
+import csv
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import studydb  # noqa: E402
+
+SWEPT = {"quasi_static": ["max_step_strain", "cg_tolerance"], "explicit": ["max_step_strain", "mass_scale"]}
+
+
+def scheme_params(run):
+    p = run["params"]
+    s = p["scheme"]
+    o = p[s]
+    if s == "quasi_static":
+        return s, {"max_step_strain": o["max_step_strain"], "cg_tolerance": o["cg_tolerance"],
+                   "integrator": o["integrator"]}
+    return s, {"max_step_strain": o["max_step_strain"], "mass_scale": o["mass_scale"],
+               "mass_scaling": o["mass_scaling"], "fixed_dt_s": o["fixed_dt_s"]}
+
+
+def label(scheme, sp):
+    if scheme == "quasi_static":
+        return f"QS {sp['integrator']} step {sp['max_step_strain']:g} tol {sp['cg_tolerance']:g}"
+    return f"explicit {sp['mass_scaling']} m {sp['mass_scale']:g} step {sp['max_step_strain']:g}"
+
+
+def costs(run, scheme, sp):
+    steps = run["steps"]
+    if steps is None:
+        return None, None
+    if scheme == "quasi_static":
+        solves = (steps + 1) * (2 if sp["integrator"] == "heun" else 1)
+        return solves, (run["cg_iterations_total"] or 0) + solves
+    return steps + 1, steps
+
+
+def max_deviation(a, b):
+    """max |a(t) - b(t)| over the samples of both within the common time range."""
+    lo, hi = max(a[0][0], b[0][0]), min(a[-1][0], b[-1][0])
+    worst = 0.0
+    for x, y in ((a, b), (b, a)):
+        for t, rho in x:
+            if lo <= t <= hi:
+                worst = max(worst, abs(rho - studydb.interpolate(y, t)))
+    return worst
+
+
+def pick_reference(runs):
+    done = [r for r in runs if r["status"] == "done" and r["failure_class"] is None and r["scheme"] == "quasi_static"]
+    if not done:
+        sys.exit("no finished quasi-static run to serve as the reference")
+    return min(done, key=lambda r: (r["sp"]["max_step_strain"], r["sp"]["cg_tolerance"],
+                                    r["sp"]["integrator"] != "heun"))
+
+
+def lines(rows):
+    """Groups of >= 2 finished points of one scheme that differ in exactly one swept parameter."""
+    out = []
+    for scheme, names in SWEPT.items():
+        pts = [r for r in rows if r["scheme"] == scheme and not r["reference"]]
+        for name in names:
+            groups = {}
+            for r in pts:
+                key = tuple(sorted((k, v) for k, v in r["sp"].items() if k != name))
+                groups.setdefault(key, []).append(r)
+            for key, g in groups.items():
+                if len({r["sp"][name] for r in g}) < 2:
+                    continue
+                fixed = dict(key)
+                if scheme == "quasi_static":
+                    other = "cg_tolerance" if name == "max_step_strain" else "max_step_strain"
+                    title = f"quasi-static {fixed['integrator']}, {name} swept ({other} {fixed[other]:g})"
+                else:
+                    other = "mass_scale" if name == "max_step_strain" else "max_step_strain"
+                    title = f"explicit ({fixed['mass_scaling']}), {name} swept ({other} {fixed[other]:g})"
+                out.append((title, name, sorted(g, key=lambda r: r["sp"][name])))
+    return out
+
+
+def loglog_interp(points, y):
+    """Cost at accuracy y along a line of (cost, accuracy) points (log-log linear between the two
+    bracketing points); None when y lies outside the line."""
+    pts = sorted(points, key=lambda p: p[1])
+    for (c0, a0), (c1, a1) in zip(pts, pts[1:]):
+        if a0 <= y <= a1 and a0 > 0 and a1 > a0:
+            f = (math.log(y) - math.log(a0)) / (math.log(a1) - math.log(a0))
+            return math.exp(math.log(c0) + f * (math.log(c1) - math.log(c0)))
+    return None
+
+
+def main():
+    a, con, runs = studydb.load_study(__doc__, "convergence", [("--gnuplot", "gnuplot")])
+    for r in runs:
+        r["scheme"], r["sp"] = scheme_params(r)
+        r["label"] = label(r["scheme"], r["sp"])
+        r["reference"] = False
+    ref = pick_reference(runs)
+    ref["reference"] = True
+    ref_curve = studydb.curve(con, ref["run_id"])
+    rows = []
+    for r in runs:
+        r["assemblies"], r["products"] = costs(r, r["scheme"], r["sp"])
+        ok = r["status"] == "done" and r["failure_class"] is None
+        r["ok"] = ok
+        r["drho_max"] = r["t80_rel_error"] = None
+        if ok:
+            c = studydb.curve(con, r["run_id"])
+            r["drho_max"] = max_deviation(c, ref_curve)
+            if studydb.finite(r["time_to_080_s"]) and studydb.finite(ref["time_to_080_s"]):
+                r["t80_rel_error"] = abs(r["time_to_080_s"] - ref["time_to_080_s"]) / ref["time_to_080_s"]
+        rows.append(r)
+    os.makedirs(a.out, exist_ok=True)
+
+    fields = ["label", "scheme", "integrator", "max_step_strain", "cg_tolerance", "mass_scaling", "mass_scale",
+              "status", "failure_class", "reference", "drho_max", "t80_s", "t80_rel_error", "steps",
+              "assemblies", "matrix_products", "cg_iterations_total", "wall_s", "user_s", "run_id"]
+    with open(os.path.join(a.out, "convergence.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(fields)
+        for r in rows:
+            sp = r["sp"]
+            w.writerow([r["label"], r["scheme"], sp.get("integrator", ""), sp["max_step_strain"],
+                        sp.get("cg_tolerance", ""), sp.get("mass_scaling", ""), sp.get("mass_scale", ""),
+                        r["status"], r["failure_class"] or "", int(r["reference"]), fmt(r["drho_max"]),
+                        fmt(r["time_to_080_s"]), fmt(r["t80_rel_error"]), r["steps"], r["assemblies"],
+                        r["products"], r["cg_iterations_total"], fmt(r["wall_s"]), fmt(r["user_s"]), r["run_id"]])
+
+    groups = lines(rows)
+    speedups = equal_accuracy(groups)
+    write_markdown(a, rows, ref, speedups)
+    draw(a, rows, groups)
+    print(open(os.path.join(a.out, "convergence.md")).read())
+
+
+def fmt(x, digits=4):
+    if x is None:
+        return ""
+    if isinstance(x, float):
+        return f"{x:.{digits}g}"
+    return str(x)
+
+
+def equal_accuracy(groups):
+    """For each finished point of a step line of one scheme: the cost of each step line of the other
+    scheme at the same max abs drho (log-log interpolation between its two bracketing points; None
+    outside its range), in user CPU time and in matrix products."""
+    step_lines = [g for g in groups if g[1] == "max_step_strain"]
+    out = []
+    for title_a, _, pts_a in step_lines:
+        for title_b, _, pts_b in step_lines:
+            if pts_a[0]["scheme"] == pts_b[0]["scheme"]:
+                continue
+            good = [p for p in pts_b if p["ok"] and p["drho_max"]]
+            for r in pts_a:
+                if not (r["ok"] and r["drho_max"]):
+                    continue
+                cu = loglog_interp([(p["user_s"], p["drho_max"]) for p in good], r["drho_max"])
+                cp = loglog_interp([(p["products"], p["drho_max"]) for p in good], r["drho_max"])
+                if cu or cp:
+                    out.append((r, title_b, cu, cp))
+    return out
+
+
+def write_markdown(a, rows, ref, speedups):
+    with open(os.path.join(a.out, "convergence.md"), "w") as f:
+        f.write(f"# Accuracy against cost (study `{a.study}`)\n\n")
+        f.write(f"Generated by `python3 tools/convergence-figure.py --db {a.db} --study {a.study} --out {a.out}` "
+                "from the database only. Reference: " + ref["label"] + f" (t_0.80 = {ref['time_to_080_s']:.6g} s, "
+                f"{ref['steps']} steps, wall {ref['wall_s']:.4g} s).\n\n")
+        f.write("| run | status | max abs drho | t_0.80 rel. error | steps | assemblies | matrix products | wall s | user s |\n")
+        f.write("|---|---|---|---|---|---|---|---|---|\n")
+        for r in rows:
+            status = "reference" if r["reference"] else (r["failure_class"] or r["status"])
+            f.write(f"| {r['label']} | {status} | {fmt(r['drho_max'], 3)} | {fmt(r['t80_rel_error'], 3)} | "
+                    f"{fmt(r['steps'])} | {fmt(r['assemblies'])} | {fmt(r['products'])} | "
+                    f"{fmt(r['wall_s'], 3)} | {fmt(r['user_s'], 3)} |\n")
+        if speedups:
+            f.write("\nEqual accuracy: for a point of one scheme's step line, the cost of the other scheme's "
+                    "step line at the same max abs drho (log-log interpolation between its two bracketing "
+                    "points; only points inside the other line's range are listed), and the ratio explicit / "
+                    "quasi-static: the speed-up of the quasi-static scheme.\n\n")
+            f.write("| point | max abs drho | other line | its user CPU s | its matrix products | "
+                    "speed-up (CPU) | speed-up (products) |\n|---|---|---|---|---|---|---|\n")
+            for r, title, cu, cp in speedups:
+                qs = r["scheme"] == "quasi_static"
+                su = (cu / r["user_s"] if qs else r["user_s"] / cu) if cu else None
+                sp = (cp / r["products"] if qs else r["products"] / cp) if cp else None
+                f.write(f"| {r['label']} | {fmt(r['drho_max'], 3)} | {title} | {fmt(cu, 3)} | {fmt(cp, 3)} | "
+                        f"{fmt(su, 3)} | {fmt(sp, 3)} |\n")
+
+
+def draw(a, rows, groups):
+    with tempfile.TemporaryDirectory() as tmp:
+        plots_w, plots_u, plots_p = [], [], []
+        for k, (title, name, pts) in enumerate(groups):
+            path = os.path.join(tmp, f"line{k}.dat")
+            with open(path, "w") as f:
+                for p in pts:
+                    if p["ok"] and p["drho_max"]:
+                        f.write(f"{p['wall_s']} {p['products']} {p['drho_max']} {p['sp'][name]:g} {p['user_s']}\n")
+            style = f"with linespoints lw 2 pt {5 + 2 * (k % 4)} lc {k + 1}"
+            t = title.replace("_", "\\\\_")
+            plots_w.append(f"'{path}' using 1:3 {style} title \"{t}\", "
+                           f"'{path}' using 1:3:4 with labels offset 0.6,0.6 font ',8' notitle")
+            plots_u.append(f"'{path}' using 5:3 {style} notitle, "
+                           f"'{path}' using 5:3:4 with labels offset 0.6,0.6 font ',8' notitle")
+            plots_p.append(f"'{path}' using 2:3 {style} notitle, "
+                           f"'{path}' using 2:3:4 with labels offset 0.6,0.6 font ',8' notitle")
+        failed = [r for r in rows if r["status"] == "failed" or (r["status"] == "done" and not r["ok"])]
+        ok_err = [r["drho_max"] for r in rows if r["ok"] and r["drho_max"]]
+        top = max(ok_err) * 3 if ok_err else 1
+        if failed:
+            path = os.path.join(tmp, "failed.dat")
+            with open(path, "w") as f:
+                for r in failed:
+                    f.write(f"{r['wall_s'] or 1} {r['products'] or 1} {top} \"{r['failure_class'] or r['status']}\" "
+                            f"{r['user_s'] or 1}\n")
+            plots_w.append(f"'{path}' using 1:3 with points pt 2 ps 2.5 lw 3 lc rgb 'red' title 'failed (class)', "
+                           f"'{path}' using 1:3:4 with labels offset 0,-1 font ',8' tc rgb 'red' notitle")
+            plots_u.append(f"'{path}' using 5:3 with points pt 2 ps 2.5 lw 3 lc rgb 'red' notitle, "
+                           f"'{path}' using 5:3:4 with labels offset 0,-1 font ',8' tc rgb 'red' notitle")
+            plots_p.append(f"'{path}' using 2:3 with points pt 2 ps 2.5 lw 3 lc rgb 'red' notitle, "
+                           f"'{path}' using 2:3:4 with labels offset 0,-1 font ',8' tc rgb 'red' notitle")
+        png = os.path.join(a.out, "accuracy-cost.png")
+        script = f"""set terminal pngcairo size 2100,800 font ',11'
+set output '{png}.tmp'
+set multiplot layout 1,3 title "Accuracy against cost: max |rho(t) - rho_{{ref}}(t)| (study {a.study}; point labels: the swept value)"
+set logscale xy
+set grid
+set format y '10^{{%T}}'
+set ylabel 'max |rho - rho_{{ref}}|'
+set key top right font ',9'
+set xlabel 'wall time per run (s, provenance)'
+plot {', '.join(plots_w)}
+set xlabel 'user CPU time per run (s, provenance)'
+unset key
+plot {', '.join(plots_u)}
+set xlabel 'matrix products (applications of K)'
+plot {', '.join(plots_p)}
+unset multiplot
+"""
+        gp = os.path.join(tmp, "plot.gp")
+        with open(gp, "w") as f:
+            f.write(script)
+        subprocess.run([a.gnuplot, gp], check=True)
+        os.replace(png + ".tmp", png)
+
+
+if __name__ == "__main__":
+    main()

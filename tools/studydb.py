@@ -1,0 +1,98 @@
+"""Reading a campaign database (docs/store.md views only) for the study scripts under tools/.
+
+Python standard library only. The database is opened read-only; nothing is written to it.
+"""
+import argparse
+import json
+import math
+import sqlite3
+import sys
+
+
+def open_db(path):
+    con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    con.row_factory = sqlite3.Row
+    return con
+
+
+def load_study(doc, study, extra_args=()):
+    """Parses --db, --study, --out (defaults results/STUDY.db, STUDY, results/STUDY) and the extra
+    (flag, default) options; returns (args, connection, runs of the study)."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--db", default=f"results/{study}.db")
+    ap.add_argument("--study", default=study)
+    ap.add_argument("--out", default=f"results/{study}")
+    for flag, default in extra_args:
+        ap.add_argument(flag, default=default)
+    a = ap.parse_args()
+    con = open_db(a.db)
+    runs = study_runs(con, a.study)
+    if not runs:
+        sys.exit(f"study {a.study} has no runs in {a.db}")
+    return a, con, runs
+
+
+def study_runs(con, study):
+    """The runs of a study with their summary and provenance (None where the run has none)."""
+    rows = con.execute(
+        """SELECT r.run_id, r.ordinal, r.status, r.failure_class AS run_failure_class,
+                  r.failure_message AS run_failure_message, r.params, r.axes, r.wall_s AS run_wall_s,
+                  s.status AS summary_status, s.time_to_070_s, s.time_to_080_s, s.final_density, s.final_time_s,
+                  s.steps, s.failure_class, s.failure_message, s.stop_reason,
+                  s.law_evaluations, s.cg_iterations_total,
+                  p.wall_s, p.user_s, p.sys_s
+             FROM runs r LEFT JOIN summaries s USING (run_id) LEFT JOIN provenance p USING (run_id)
+            WHERE r.study = ? ORDER BY r.ordinal""", (study,)).fetchall()
+    out = []
+    for row in rows:
+        d = dict(row)
+        d["params"] = json.loads(d["params"])
+        d["axes"] = json.loads(d["axes"]) if d["axes"] else {}
+        d["failure_class"] = d["failure_class"] or d["run_failure_class"]
+        d["failure_message"] = d["failure_message"] or d["run_failure_message"]
+        out.append(d)
+    return out
+
+
+def curve(con, run_id, columns="t_s, density"):
+    return [tuple(r) for r in con.execute(f"SELECT {columns} FROM curves WHERE run_id = ? ORDER BY seq", (run_id,))]
+
+
+def non_finite_counts(con, study):
+    """Stored values of the study's curves and summaries that are NaN or infinite (SQLite stores
+    NaN as NULL, so a NULL where the solver always writes a number counts as well)."""
+    cols = ["t_s", "temperature_K", "density", "mean_z", "box_m", "strain_rate_1_s", "neck_ratio_mean",
+            "neck_ratio_sd", "solver_residual", "inertia_ratio", "out_of_range_fraction", "wall_s"]
+    bad = " OR ".join(f"c.{c} IS NULL OR abs(c.{c}) > 1e308" for c in cols)
+    n_curve = con.execute(
+        f"SELECT count(*) FROM curves c JOIN runs r USING (run_id) WHERE r.study = ? AND ({bad})",
+        (study,)).fetchone()[0]
+    n_samples = con.execute("SELECT count(*) FROM curves c JOIN runs r USING (run_id) WHERE r.study = ?",
+                            (study,)).fetchone()[0]
+    scols = ["final_density", "final_time_s", "out_of_range_fraction"]
+    sbad = " OR ".join(f"s.{c} IS NULL OR abs(s.{c}) > 1e308" for c in scols)
+    n_summary = con.execute(
+        f"SELECT count(*) FROM summaries s JOIN runs r USING (run_id) WHERE r.study = ? AND ({sbad})",
+        (study,)).fetchone()[0]
+    return n_samples, n_curve, n_summary
+
+
+def interpolate(points, t):
+    """Linear interpolation of [(t, y)] (ascending t) at t; None outside the range."""
+    if not points or t < points[0][0] or t > points[-1][0]:
+        return None
+    lo, hi = 0, len(points) - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if points[mid][0] <= t:
+            lo = mid
+        else:
+            hi = mid
+    (t0, y0), (t1, y1) = points[lo], points[hi]
+    if t1 == t0:
+        return y1
+    return y0 + (y1 - y0) * (t - t0) / (t1 - t0)
+
+
+def finite(x):
+    return x is not None and isinstance(x, (int, float)) and math.isfinite(x)
