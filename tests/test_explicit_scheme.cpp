@@ -8,6 +8,7 @@
 
 #include "sinter/packing_generator.hpp"
 #include "sinter/simulation.hpp"
+#include "support/explicit_limit.hpp"
 #include "support/lattices.hpp"
 #include "support/one_contact_ode.hpp"
 
@@ -82,31 +83,8 @@ TEST(ExplicitScheme, StabilityLimitMatchesTwoOverLambdaMax) {
   p.stop.steps = 1;
   Simulation probe(c, p);
   probe.step();
-  const QuasiStaticSystem& sys = probe.last_system();
-  // Masses exactly as the scheme sets them (ExplicitOptions: density scaling).
-  const Configuration sorted = probe.configuration();
-  Eigen::VectorXd m(sys.dofs());
-  double msum = 0;
   // The system's particle order is the Simulation's sorted order; all radii are equal here.
-  for (int i = 0; i < sys.particles(); ++i) {
-    const double mi = p.explicit_scheme.mass_scale * p.material.solid_density_kg_m3 * 4.0 / 3.0 * kPi * R * R * R;
-    m.segment<3>(6 * i).setConstant(mi);
-    m.segment<3>(6 * i + 3).setConstant(0.4 * mi * R * R);
-    msum += mi;
-  }
-  m[m.size() - 1] = msum * sorted.box_m * sorted.box_m / 4;
-  const Eigen::VectorXd s = m.cwiseSqrt().cwiseInverse();
-  Eigen::VectorXd v = Eigen::VectorXd::Random(sys.dofs()), w(sys.dofs());
-  double lambda = 0;
-  for (int it = 0; it < 3000; ++it) {  // power iteration on M^-1/2 K M^-1/2
-    v.normalize();
-    const Eigen::VectorXd sv = s.cwiseProduct(v);
-    sys.apply(sv.data(), w.data());
-    w = s.cwiseProduct(w);
-    lambda = v.dot(w);
-    v = w;
-  }
-  const double dt_est = 2 / lambda;
+  const double dt_est = test::density_mass_step_limit(probe.last_system(), p, R, probe.configuration().box_m);
   double first_failing = 0, last_stable = 0;
   for (double f : {0.5, 0.7, 0.85, 0.95, 1.05, 1.2, 1.4, 1.7, 2.0, 2.5}) {
     SimulationParams q = p;

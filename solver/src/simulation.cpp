@@ -229,6 +229,12 @@ struct Simulation::Impl {
     law_evaluations += static_cast<long>(contacts.size());
     out_of_range_evaluations += sys.out_of_range;
     if (contacts.empty()) return fail(Failure::singular, "no contacts in the packing: nothing can sinter");
+    // Without tangential viscosity (eta_t = mu x ... for both tangential laws) the contacts are
+    // central dashpots: Z N / 2 constraints on 3 N translations leave a mechanism below Z = 6,
+    // resisted by the background drag alone (the run would crawl in ever shorter steps).
+    if (params.material.tangential_viscosity_mu == 0 && mean_z < 6)
+      return fail(Failure::singular, "tangential_viscosity_mu = 0 at mean Z = " + std::to_string(mean_z) +
+                                         " < 6: central contacts alone leave the network a mechanism");
     return true;
   }
 
@@ -236,8 +242,11 @@ struct Simulation::Impl {
   bool evaluate(const std::vector<Vec3>& xs, double L, double ts, Eigen::VectorXd& qs) {
     if (!assemble_at(xs, L, ts, params.quasi_static.background_drag)) return false;
     if (sys.singular_particle >= 0)
-      return fail(Failure::singular, "particle " + std::to_string(id[sys.singular_particle]) +
-                                         " has no resistance (no contacts and background_drag = 0)");
+      return fail(Failure::singular,
+                  "particle " + std::to_string(id[sys.singular_particle]) + " (Z = " +
+                      std::to_string(z[sys.singular_particle]) +
+                      ") has a degree of freedom without resistance (a rattler, or a twist about a single "
+                      "contact, and background_drag = 0)");
     last_solve = solve(sys, qs, params.quasi_static.cg_tolerance, params.quasi_static.cg_max_iterations);
     cg_iterations_total += last_solve.iterations;
     if (!last_solve.finite) return fail(Failure::non_finite, "the velocity solve produced non-finite values");
