@@ -46,7 +46,7 @@ def main():
         r["scheme"], r["case"] = case(r)
         r["attempt_classes"] = ",".join(
             (row[0] or "-") + ":" + (row[1] or "-") for row in con.execute(
-                "SELECT outcome, failure_class FROM attempts WHERE run_id = ? ORDER BY rowid", (r["run_id"],)))
+                "SELECT outcome, failure_class FROM attempts WHERE id = ? ORDER BY attempt", (r["run_id"],)))
     base = next((r for r in runs if r["scheme"] == "quasi_static" and r["case"] == "defaults"), None)
     t_base = base["time_to_070_s"] if base else None
     for r in runs:

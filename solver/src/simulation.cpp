@@ -245,8 +245,8 @@ struct Simulation::Impl {
       return fail(Failure::singular,
                   "particle " + std::to_string(id[sys.singular_particle]) + " (Z = " +
                       std::to_string(z[sys.singular_particle]) +
-                      ") has a degree of freedom without resistance (a rattler, or a twist about a single "
-                      "contact, and background_drag = 0)");
+                      ") has a motion without resistance (no contact, or with Z <= 2 the rotation about "
+                      "the line through its contact points) and background_drag = 0");
     last_solve = solve(sys, qs, params.quasi_static.cg_tolerance, params.quasi_static.cg_max_iterations);
     cg_iterations_total += last_solve.iterations;
     if (!last_solve.finite) return fail(Failure::non_finite, "the velocity solve produced non-finite values");
