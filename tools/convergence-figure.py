@@ -154,7 +154,7 @@ def main():
     groups = lines(rows)
     speedups = equal_accuracy(groups)
     write_markdown(a, rows, ref, speedups)
-    draw(a, rows, groups)
+    draw(a, rows, groups, ref["label"])
     print(open(os.path.join(a.out, "convergence.md")).read())
 
 
@@ -215,7 +215,7 @@ def write_markdown(a, rows, ref, speedups):
                         f"{fmt(su, 3)} | {fmt(sp, 3)} |\n")
 
 
-def draw(a, rows, groups):
+def draw(a, rows, groups, ref_label):
     with tempfile.TemporaryDirectory() as tmp:
         plots_w, plots_u, plots_p = [], [], []
         for k, (title, name, pts) in enumerate(groups):
@@ -239,23 +239,24 @@ def draw(a, rows, groups):
             path = os.path.join(tmp, "failed.dat")
             with open(path, "w") as f:
                 for r in failed:
-                    f.write(f"{r['wall_s'] or 1} {r['products'] or 1} {top} \"{r['failure_class'] or r['status']}\" "
+                    f.write(f"{r['wall_s'] or 1} {r['products'] or 1} {top} \"{r['failure_class'] or r['status']}: {r['label']}\" "
                             f"{r['user_s'] or 1}\n")
             plots_w.append(f"'{path}' using 1:3 with points pt 2 ps 2.5 lw 3 lc rgb 'red' title 'failed (class)', "
-                           f"'{path}' using 1:3:4 with labels offset 0,-1 font ',8' tc rgb 'red' notitle")
+                           f"'{path}' using 1:3:4 with labels left offset 0.5,-1 font ',8' tc rgb 'red' notitle")
             plots_u.append(f"'{path}' using 5:3 with points pt 2 ps 2.5 lw 3 lc rgb 'red' notitle, "
-                           f"'{path}' using 5:3:4 with labels offset 0,-1 font ',8' tc rgb 'red' notitle")
+                           f"'{path}' using 5:3:4 with labels left offset 0.5,-1 font ',8' tc rgb 'red' notitle")
             plots_p.append(f"'{path}' using 2:3 with points pt 2 ps 2.5 lw 3 lc rgb 'red' notitle, "
-                           f"'{path}' using 2:3:4 with labels offset 0,-1 font ',8' tc rgb 'red' notitle")
+                           f"'{path}' using 2:3:4 with labels left offset 0.5,-1 font ',8' tc rgb 'red' notitle")
         png = os.path.join(a.out, "accuracy-cost.png")
         script = f"""set terminal pngcairo size 2100,800 font ',11'
 set output '{png}.tmp'
-set multiplot layout 1,3 title "Accuracy against cost: max |rho(t) - rho_{{ref}}(t)| (study {a.study}; point labels: the swept value)"
+set multiplot layout 1,3 title "Accuracy against cost: max |rho(t) - rho_{{ref}}(t)| (study {a.study}; reference {ref_label}, not plotted; point labels: the swept value)"
 set logscale xy
 set grid
 set format y '10^{{%T}}'
 set ylabel 'max |rho - rho_{{ref}}|'
-set key top right font ',9'
+set key bottom left font ',9'
+set yrange [1e-7:*]
 set xlabel 'wall time per run (s, provenance)'
 plot {', '.join(plots_w)}
 set xlabel 'user CPU time per run (s, provenance)'
