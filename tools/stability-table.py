@@ -77,7 +77,7 @@ def main():
     n_samples, bad_curves, bad_summaries = studydb.non_finite_counts(con, a.study)
 
     os.makedirs(a.out, exist_ok=True)
-    cols = ["scheme", "case", "step_over_limit", "status", "failure_class", "attempt_classes", "stop_reason",
+    cols = ["scheme", "case", "step_over_limit", "status", "summary_failure_class", "attempt_classes", "stop_reason",
             "steps", "final_density", "time_to_070_s", "t70_rel_error", "failure_message", "run_id"]
     with open(os.path.join(a.out, "stability.csv"), "w", newline="") as f:
         w = csv.writer(f)
@@ -95,8 +95,8 @@ def main():
                     "(first sample of the baseline).\n\n")
         if limit:
             f.write(f"Explicit scheme, adaptive masses: stable at mass_scale >= {limit[1]:g}, diverged at "
-                    f"<= {limit[0]:g}. With adaptive masses dt lambda_max(M^-1 K) = mu / mass_scale, so the "
-                    "column step/limit is mass_scale_limit / mass_scale (the interval from the bracket).\n\n")
+                    f"<= {limit[0]:g}. With adaptive masses dt lambda_max(M^-1 K) = c / mass_scale (c a property "
+                    "of the packing's damping matrix, <= 6), so the column step/limit is mass_scale_limit / mass_scale (the interval from the bracket).\n\n")
         f.write(f"Non-finite values stored: {bad_curves} of {n_samples} samples in the curves view have a NaN "
                 f"(stored as NULL) or infinite value; {bad_summaries} summaries have one.\n\n")
         f.write("| scheme | case | step / limit | summaries: class | attempts (outcome:class) | stop | steps | "
@@ -104,7 +104,7 @@ def main():
         f.write("|---|---|---|---|---|---|---|---|---|---|---|\n")
         for r in runs:
             f.write("| " + " | ".join(fmt(r.get(c)) for c in
-                                      ["scheme", "case", "step_over_limit", "failure_class", "attempt_classes",
+                                      ["scheme", "case", "step_over_limit", "summary_failure_class", "attempt_classes",
                                        "stop_reason", "steps", "final_density", "time_to_070_s", "t70_rel_error",
                                        "failure_message"]).replace("| |", "| - |") + " |\n")
     print(open(os.path.join(a.out, "README.md")).read())

@@ -48,6 +48,7 @@ def study_runs(con, study):
         d = dict(row)
         d["params"] = json.loads(d["params"])
         d["axes"] = json.loads(d["axes"]) if d["axes"] else {}
+        d["summary_failure_class"] = d["failure_class"]
         d["failure_class"] = d["failure_class"] or d["run_failure_class"]
         d["failure_message"] = d["failure_message"] or d["run_failure_message"]
         out.append(d)
