@@ -11,13 +11,13 @@ cg_tolerance, then Heun). For every other run of the study:
   - t80 error: |t_0.80 - t_0.80,ref| / t_0.80,ref (relative; time_to_080_s of the summaries);
   - cost: wall and user CPU time (provenance), force evaluations (assemblies of the contact law
     and the system) and matrix products (applications of the damping operator K):
-      quasi-static: assemblies = solves = (steps + 1) x (1 for Euler, 2 for Heun, the last
-      evaluation being the one at which the stop criterion is met, Heun's corrector not run);
+      quasi-static: assemblies = solves = steps x (1 for Euler, 2 for Heun) + 1 (the evaluation
+      at which the stop criterion is met, whose step is not taken);
       products = cg_iterations_total + solves (Eigen's CG: one product for the initial residual of
       the warm start, one per iteration);
       explicit: assemblies = steps + 1, products = steps (one b - K q per step).
-Writes OUT/convergence.csv, OUT/convergence.md and OUT/accuracy-cost.png (gnuplot, two panels:
-drho_max against wall time and against matrix products; a line per scheme and swept parameter;
+Writes OUT/convergence.csv, OUT/convergence.md and OUT/accuracy-cost.png (gnuplot, three panels:
+drho_max against wall time, user CPU time and matrix products; a line per scheme and swept parameter;
 failed runs marked at the top of each panel with their failure class).
 """
 import csv
@@ -55,7 +55,7 @@ def costs(run, scheme, sp):
     if steps is None:
         return None, None
     if scheme == "quasi_static":
-        solves = (steps + 1) * (2 if sp["integrator"] == "heun" else 1)
+        solves = steps * (2 if sp["integrator"] == "heun" else 1) + 1
         return solves, (run["cg_iterations_total"] or 0) + solves
     return steps + 1, steps
 
