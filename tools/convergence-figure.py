@@ -232,6 +232,17 @@ def draw(a, rows, groups, ref_label):
                            f"'{path}' using 5:3:4 with labels offset 0.6,0.6 font ',8' notitle")
             plots_p.append(f"'{path}' using 2:3 {style} notitle, "
                            f"'{path}' using 2:3:4 with labels offset 0.6,0.6 font ',8' notitle")
+        on_lines = {id(p) for _, _, pts in groups for p in pts}
+        lone = [r for r in rows if r["ok"] and r["drho_max"] and id(r) not in on_lines]
+        if lone:  # finished points that no swept line contains
+            path = os.path.join(tmp, "lone.dat")
+            with open(path, "w") as f:
+                for r in lone:
+                    f.write(f"{r['wall_s']} {r['products']} {r['drho_max']} \"{r['label']}\" {r['user_s']}\n")
+            for plots, col in ((plots_w, 1), (plots_u, 5), (plots_p, 2)):
+                title = "title 'single points'" if col == 1 else "notitle"
+                plots.append(f"'{path}' using {col}:3 with points pt 6 ps 2 lw 2 lc rgb 'black' {title}, "
+                             f"'{path}' using {col}:3:4 with labels left offset 0.8,0 font ',8' notitle")
         failed = [r for r in rows if r["status"] == "failed" or (r["status"] == "done" and not r["ok"])]
         ok_err = [r["drho_max"] for r in rows if r["ok"] and r["drho_max"]]
         top = max(ok_err) * 3 if ok_err else 1
