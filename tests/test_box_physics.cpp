@@ -23,6 +23,16 @@ SimulationParams isothermal(double T) {
   return p;
 }
 
+// One Euler step, so that last_system() and last_solution() are the balance at the initial
+// state, with the drag and CG tolerance the exact checks below are stated for (1e-9, 1e-8).
+SimulationParams instantaneous_balance(SimulationParams p) {
+  p.stop.steps = 1;
+  p.quasi_static.integrator = Integrator::euler;
+  p.quasi_static.background_drag = 1e-9;
+  p.quasi_static.cg_tolerance = 1e-8;
+  return p;
+}
+
 Configuration doublet(double R, double s0) {
   Configuration c;
   c.box_m = 12 * R;
@@ -40,8 +50,7 @@ double pair_distance(const Simulation& sim) {
 
 TEST(Doublet, ApproachRateIsSinteringForceOverNormalViscosity) {
   const double R = 75e-9;
-  SimulationParams p = isothermal(1500);
-  p.stop.steps = 1;
+  SimulationParams p = instantaneous_balance(isothermal(1500));
   Simulation sim(doublet(R, 1.95), p);
   sim.step();
   const QuasiStaticSystem& sys = sim.last_system();
@@ -100,9 +109,8 @@ TEST(Doublet, ConstantForceClosedForm) {
 
 TEST(AppliedPressure, ScContactForceEqualsMinusPressureTimesSpacingSquared) {
   const double R = 75e-9, s = 1.95, p_applied = 2e6;
-  SimulationParams p = isothermal(1500);
+  SimulationParams p = instantaneous_balance(isothermal(1500));
   p.applied_pressure_Pa = p_applied;
-  p.stop.steps = 1;
   Simulation sim(test::sc_lattice(4, R, s), p);
   sim.step();
   const QuasiStaticSystem& sys = sim.last_system();

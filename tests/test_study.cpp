@@ -123,7 +123,7 @@ TEST(Study, AddingAnAxisValueAddsExactlyTheNewRuns) {
   EXPECT_TRUE(std::includes(new_ids.begin(), new_ids.end(), old_ids.begin(), old_ids.end()));
   // ... and so does a new generic axis whose first value is the default.
   ojson axis = mini();
-  axis["axes"]["quasi_static.max_step_strain"] = {1e-3, 3e-4};
+  axis["axes"]["quasi_static.max_step_strain"] = {sinter::QuasiStaticOptions{}.max_step_strain, 3e-4};
   const auto axis_ids = run_ids(load(axis));
   EXPECT_EQ(axis_ids.size(), 16u);
   EXPECT_TRUE(std::includes(axis_ids.begin(), axis_ids.end(), old_ids.begin(), old_ids.end()));

@@ -49,13 +49,19 @@ struct TemperatureProgramSpec {
 
 enum class Integrator { euler, heun };
 
+// Defaults from measurements (README "Accuracy against cost"; studies/convergence.json and
+// studies/paper-settings.json): Heun at step 0.008 with CG tolerance 1e-6 is within 1e-4 in
+// density of Heun at 1e-3 / 1e-8 on mono and log-normal, Z0 = 4..6, at 1/5 to 1/20 of the cost.
 struct QuasiStaticOptions {
-  double max_step_strain = 1e-3;      // largest contact displacement per step / R*
+  double max_step_strain = 8e-3;      // largest contact displacement per step / R*
   double max_dT_per_step_K = 2.0;     // cap on the temperature change per step
-  double cg_tolerance = 1e-8;         // relative residual
+  double cg_tolerance = 1e-6;         // relative residual
   int cg_max_iterations = 10000;   // floppy Z0 = 4 packings need thousands at first
-  double background_drag = 1e-9;      // of the mean eta_n, on every degree of freedom
-  Integrator integrator = Integrator::euler;
+  // Of the mean eta_n, on every degree of freedom. At 1e-9 CG stalls near residual 6e-6 on
+  // Z0 = 4 packings of 3,000 particles (mechanisms resisted by the drag alone); 1e-6 changes the
+  // density curve there by < 1e-10 and cuts the first solve from 9,300 to 2,500 iterations.
+  double background_drag = 1e-6;
+  Integrator integrator = Integrator::heun;
   double max_dt_s = 60.0;             // absolute cap (a packing with no contact has no rate)
 };
 
