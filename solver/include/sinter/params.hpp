@@ -50,8 +50,8 @@ struct TemperatureProgramSpec {
 enum class Integrator { euler, heun };
 
 // Defaults from measurements (README "Accuracy against cost"; studies/convergence.json and
-// studies/paper-settings.json): Heun at step 0.008 with CG tolerance 1e-6 is within 1e-4 in
-// density of Heun at 1e-3 / 1e-8 on mono and log-normal, Z0 = 4..6, at 1/5 to 1/20 of the cost.
+// studies/paper-settings.json): Heun at step 0.008 with CG tolerance 1e-6 is within 3e-4 in
+// density of Heun at 1e-3 / 1e-8 on mono and log-normal, Z0 = 4..6, at 1/5 to 1/12 of the cost.
 struct QuasiStaticOptions {
   double max_step_strain = 8e-3;      // largest contact displacement per step / R*
   double max_dT_per_step_K = 2.0;     // cap on the temperature change per step
