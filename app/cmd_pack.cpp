@@ -100,6 +100,15 @@ void register_pack(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--growth-envelope", o->p.growth_envelope, "Step-2 growth beyond full radii where unjammed")
       ->capture_default_str();
+  cmd->add_option("--gap-envelope", o->p.gap_envelope,
+                  "Step-2b soft inflation of the repulsion, fraction of r_i + r_j (0: none)")
+      ->capture_default_str();
+  cmd->add_option("--attraction-shell", o->p.attraction_shell,
+                  "Extended step 3: repulsion starts this fraction of r_i + r_j outside contact")
+      ->capture_default_str();
+  cmd->add_option("--attraction-reach", o->p.attraction_reach,
+                  "Extended step 3: extra attraction reach, median radii (capped by the box)")
+      ->capture_default_str();
   cmd->add_option("--max-iterations", o->p.max_iterations, "Step-3 iteration budget")->capture_default_str();
   cmd->add_option("--out", o->out, "Output file (.sinp binary or .xyz extended XYZ)")->required();
   cmd->add_flag("--quiet", o->quiet, "No progress lines");

@@ -176,7 +176,8 @@ TEST(Packing, LognormalRadiiHaveRequestedStatistics) {
 TEST(Packing, UnreachableHighZIsRefusedWithClosestZ) {
   // Z0 = 9 at 0.556: the attraction packs frictionless spheres into amorphous clusters whose
   // mean Z saturates near 6.5 by the 1.008 criterion; 9 would need crystalline order.
-  const auto p = small(400, 0.556, 9);
+  auto p = small(400, 0.556, 9);
+  p.max_iterations = 20000;  // enough to see the saturation, keeps the test short
   try {
     generate_packing(p);
     FAIL() << "expected UnreachablePacking";
@@ -188,16 +189,67 @@ TEST(Packing, UnreachableHighZIsRefusedWithClosestZ) {
 }
 
 TEST(Packing, UnreachableLowZAtHighMonoDensityIsRefused) {
-  // At 0.630 mono, spheres inflated by the 0.8 % contact band would fill 0.645, above the density
-  // where the soft growth jams, so the growth alone leaves Z above 6: Z0 = 4 cannot be met.
-  const auto p = small(400, 0.630, 4);
+  // At 0.630 mono the hard growth leaves Z ~ 6.5; the soft inflation (step 2b) opens gaps but
+  // still leaves Z ~ 2 (the inflated spheres press the true ones into some contacts), and step 3
+  // only adds contacts: Z0 = 0.5 cannot be met.
+  const auto p = small(400, 0.630, 0.5);
   try {
     generate_packing(p);
     FAIL() << "expected UnreachablePacking";
   } catch (const UnreachablePacking& e) {
-    EXPECT_GT(e.closest_z, 4.05);
+    EXPECT_GT(e.closest_z, 0.55);  // outside the +-0.05 acceptance of Z0
     EXPECT_NE(std::string(e.what()).find("closest Z reached"), std::string::npos) << e.what();
   }
+}
+
+TEST(Packing, WithoutSoftInflationDenseMonoLowZIsRefused) {
+  // The protocol before step 2b: the hard growth alone leaves Z above 6 at 0.630.
+  // (Or, in small boxes, the hard growth jams short of the full radii.)
+  auto p = small(600, 0.630, 4);
+  p.gap_envelope = 0;
+  EXPECT_THROW(generate_packing(p), UnreachablePacking);
+}
+
+// The dense setups of the paper scaled down: setup 3 (mono at 0.630), where the soft inflation
+// (step 2b) opens the gaps that step 3 closes to Z0, and setup 4 (log-normal at 0.631) at Z0 = 6,
+// which needs the extended attraction of step 3.
+struct DenseCase {
+  const char* name;
+  long n;
+  double density;
+  double z0;
+  SizeDistribution distribution;
+  std::uint64_t seed;
+  bool inflated;  // step 2b must have run
+};
+class DensePacking : public ::testing::TestWithParam<DenseCase> {};
+
+TEST_P(DensePacking, MeetsTargets) {
+  const DenseCase& k = GetParam();
+  auto p = small(k.n, k.density, k.z0, k.distribution);
+  p.seed = k.seed;
+  const Configuration c = generate_packing(p);
+  expect_meets_targets(p, c);  // density +- 0.002, Z +- 0.05, overlap < 0.5 %
+  EXPECT_EQ(std::stod(c.meta.at("growth.inflated_to")) > 1.0, k.inflated);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Packing, DensePacking,
+    ::testing::Values(DenseCase{"Setup3Z4", 600, 0.630, 4, SizeDistribution::mono, 7, true},
+                      DenseCase{"Setup3Z5", 600, 0.630, 5, SizeDistribution::mono, 7, true},
+                      DenseCase{"Setup3Z6", 600, 0.630, 6, SizeDistribution::mono, 7, true},
+                      DenseCase{"Setup4Z6", 600, 0.631, 6, SizeDistribution::lognormal, 7, false},
+                      DenseCase{"Setup4Z6At2000", 2000, 0.631, 6, SizeDistribution::lognormal, 3, false}),
+    [](const ::testing::TestParamInfo<DenseCase>& i) { return std::string(i.param.name); });
+
+TEST(Packing, DenseSamplesAreDeterministic) {
+  // Soft inflation (step 2b) and a long step 3 from the gaps it leaves: same seed, same bytes.
+  // (Thread-count independence: SameSeedGivesIdenticalBytesForAnyThreadCount; the new kernels
+  // sum in the same fixed order.)
+  const auto p = small(300, 0.630, 6);
+  const Configuration c = generate_packing(p);
+  EXPECT_GT(std::stod(c.meta.at("growth.inflated_to")), 1.0);
+  EXPECT_EQ(without_timings_bytes(generate_packing(p), "det_dense_b"), without_timings_bytes(c, "det_dense_a"));
 }
 
 TEST(Packing, BadParametersAreRefused) {

@@ -318,6 +318,10 @@ const DoubleKnob kDoubleKnobs[] = {
     {"step3_dt", &PackingParams::step3_dt, detail::kPositive},
     {"step3_damping", &PackingParams::step3_damping, detail::kNonNegative},
     {"min_growth_increment", &PackingParams::min_growth_increment, detail::kPositive},
+    {"gap_envelope", &PackingParams::gap_envelope, detail::kNonNegative},
+    {"gap_trigger", &PackingParams::gap_trigger, detail::kNonNegative},
+    {"attraction_shell", &PackingParams::attraction_shell, detail::kNonNegative},
+    {"attraction_reach", &PackingParams::attraction_reach, detail::kNonNegative},
 };
 const LongKnob kLongKnobs[] = {
     {"growth_relax_budget", &PackingParams::growth_relax_budget, 1, kMaxExactInteger},

@@ -80,27 +80,29 @@ double det_sum(int n, int threads, Term&& term) {
   return s;
 }
 
-// Full Verlet list: every pair closer than factor (r_i + r_j) + skin, stored for both particles,
-// with the periodic image fixed at build time (positions are wrapped then).
+// Full Verlet list: every pair closer than factor (r_i + r_j) + reach + skin (reach: an absolute
+// extra range, used by the extended attraction of step 3), stored for both particles, with the
+// periodic image fixed at build time (positions are wrapped then).
 struct NeighborList {
   std::vector<int> start, nbr;
   std::vector<std::int8_t> shift;  // 3 per entry, in box lengths
   std::vector<double> xref;
-  double factor = -1, skin = 0;
+  double factor = -1, reach = 0, skin = 0;
   long builds = 0;
 
-  void build(System& s, double factor_in, double skin_in) {
+  void build(System& s, double factor_in, double reach_in, double skin_in) {
     factor = factor_in;
+    reach = reach_in;
     skin = skin_in;
     ++builds;
     for (auto& xi : s.x) xi -= s.L * std::floor(xi / s.L);
     xref = s.x;
     const double rmax = s.rmax();
-    const double cut = factor * 2 * rmax + skin;
+    const double cut = factor * 2 * rmax + reach + skin;
     std::vector<int> pi, pj;
     std::vector<std::int8_t> ps;
     auto consider = [&](int i, int j, const double* d) {
-      const double c = factor * (s.r[i] + s.r[j]) + skin;
+      const double c = factor * (s.r[i] + s.r[j]) + reach + skin;
       if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= c * c) return;
       pi.push_back(i);
       pj.push_back(j);
@@ -137,9 +139,9 @@ struct NeighborList {
     }
   }
 
-  // Rebuild when the needed cutoff factor grew or some particle moved more than skin/2.
-  void ensure(System& s, double factor_needed, double skin_in, int threads) {
-    if (factor_needed <= factor && !xref.empty()) {
+  // Rebuild when the needed cutoff grew or some particle moved more than skin/2.
+  void ensure(System& s, double factor_needed, double reach_needed, double skin_in, int threads) {
+    if (factor_needed <= factor && reach_needed <= reach && !xref.empty()) {
       double m2 = 0;
 #pragma omp parallel for num_threads(threads) reduction(max : m2) schedule(static)
       for (int i = 0; i < s.n; ++i) {
@@ -148,10 +150,11 @@ struct NeighborList {
         m2 = std::max(m2, d2);
       }
       // Valid while the cutoff margin left by a larger factor plus the skin covers the motion.
-      const double margin = skin + (factor - factor_needed) * 2 * *std::min_element(s.r.begin(), s.r.end());
+      const double margin =
+          skin + (reach - reach_needed) + (factor - factor_needed) * 2 * *std::min_element(s.r.begin(), s.r.end());
       if (4 * m2 < margin * margin) return;
     }
-    build(s, factor_needed, skin_in);
+    build(s, factor_needed, reach_needed, skin_in);
   }
 };
 
@@ -170,7 +173,8 @@ enum class Kernel {
 struct KernelParams {
   Kernel kind = Kernel::repel;
   double scale = 1;       // growth: current radius scale
-  double range = 0.5;     // attract: extra range
+  double range = 0.5;     // attract: extra range, fraction of r_i + r_j
+  double reach = 0;       // attract: extended range, absolute: acts while r_ij < max((1 + range)(r_i + r_j), r_i + r_j + reach)
   double attraction = 0;  // attract: force magnitude
   double dashpot = 0;     // attract: normal damping of overlapping pairs
   double eta = 1.008;
@@ -180,7 +184,7 @@ template <Kernel K>
 ForceSum compute_forces_k(System& s, const NeighborList& nl, const KernelParams& kp, int threads) {
   double maxov = 0;
   long c2 = 0;
-  const double L = s.L, scale = kp.scale, eta2 = kp.eta * kp.eta, attraction = kp.attraction,
+  const double L = s.L, scale = kp.scale, reach = kp.reach, eta2 = kp.eta * kp.eta, attraction = kp.attraction,
                dashpot = kp.dashpot;
   const double cut_f = K == Kernel::attract ? 1 + kp.range : (K == Kernel::growth ? kp.scale : 1.0);
   const double cut_f2 = cut_f * cut_f;
@@ -204,9 +208,14 @@ ForceSum compute_forces_k(System& s, const NeighborList& nl, const KernelParams&
       const double rsum = ri + rad[j];
       const double rs2 = rsum * rsum;
       if constexpr (K != Kernel::growth) zi += r2 < eta2 * rs2;
-      if (r2 >= cut_f2 * rs2) continue;
+      if (K == Kernel::attract && reach > 0) {
+        const double cut = std::max(cut_f * rsum, rsum + reach);
+        if (r2 >= cut * cut) continue;
+      } else if (r2 >= cut_f2 * rs2) {
+        continue;
+      }
       const double r = std::sqrt(r2);
-      const double c = K == Kernel::growth ? scale * rsum : rsum;  // contact distance
+      const double c = K == Kernel::repel ? rsum : scale * rsum;  // contact distance (scaled in growth, attract)
       const double ov = std::max(0.0, c - r);
       double fmag = (K == Kernel::attract ? attraction : 0.0) - ov;  // along d: positive attracts
       if constexpr (K == Kernel::attract) {
@@ -243,6 +252,8 @@ ForceSum compute_forces(System& s, const NeighborList& nl, const KernelParams& k
   return {};
 }
 
+double kernel_reach(const KernelParams& kp) { return kp.kind == Kernel::attract ? kp.reach : 0.0; }
+
 double list_factor(const KernelParams& kp) {
   switch (kp.kind) {
     case Kernel::growth: return kp.scale;
@@ -253,6 +264,7 @@ double list_factor(const KernelParams& kp) {
 }
 
 constexpr double kSkin = 0.3;
+constexpr double kInflationForceTol = 1e-5;  // step 2b: rms force at which the inflation counts as relaxed
 
 struct RelaxResult {
   bool converged = false;
@@ -261,9 +273,9 @@ struct RelaxResult {
 };
 
 // FIRE minimisation (Bitzek et al. 2006) of the purely repulsive kernels until the largest
-// overlap fraction is below `tol`.
+// overlap fraction is below `tol`, or (force_tol > 0) the rms force is below force_tol.
 RelaxResult fire_relax(System& s, NeighborList& nl, const KernelParams& kp, double tol, long max_iter,
-                       int threads) {
+                       int threads, double force_tol = 0) {
   const double dt0 = 0.05, dt_max = 0.3, f_inc = 1.1, f_dec = 0.5, alpha0 = 0.1, f_alpha = 0.99;
   const int n_min = 5;
   double dt = dt0, alpha = alpha0;
@@ -272,7 +284,7 @@ RelaxResult fire_relax(System& s, NeighborList& nl, const KernelParams& kp, doub
   RelaxResult res;
   const int n3 = 3 * s.n;
   for (long it = 0; it < max_iter; ++it) {
-    nl.ensure(s, list_factor(kp), kSkin, threads);
+    nl.ensure(s, list_factor(kp), kernel_reach(kp), kSkin, threads);
     res.last = compute_forces(s, nl, kp, threads);
     res.iterations = it + 1;
     if (res.last.max_overlap < tol) {
@@ -282,6 +294,10 @@ RelaxResult fire_relax(System& s, NeighborList& nl, const KernelParams& kp, doub
     const double P = det_sum(n3, threads, [&](int k) { return s.f[k] * s.v[k]; });
     const double vv = det_sum(n3, threads, [&](int k) { return s.v[k] * s.v[k]; });
     const double ff = det_sum(n3, threads, [&](int k) { return s.f[k] * s.f[k]; });
+    if (force_tol > 0 && ff < force_tol * force_tol * s.n) {
+      res.converged = true;
+      return res;
+    }
     if (P > 0) {
       if (++n_pos > n_min) {
         dt = std::min(dt * f_inc, dt_max);
@@ -424,6 +440,11 @@ void validate_packing_params(const PackingParams& p) {
     bad("attraction_range must be in [contact_eta - 1, 2]");
   if (!(p.attraction_force > 0 && p.attraction_force < 0.1)) bad("attraction_force must be in (0, 0.1)");
   if (p.max_iterations < 1) bad("max_iterations must be positive");
+  if (!(p.gap_envelope >= 0 && p.gap_envelope <= 0.1)) bad("gap_envelope must be in [0, 0.1]");
+  if (!(p.gap_trigger >= 0 && p.gap_trigger <= 12)) bad("gap_trigger must be in [0, 12]");
+  if (!(p.attraction_shell == 0 || (p.attraction_shell > 0 && p.attraction_shell < p.contact_eta - 1)))
+    bad("attraction_shell must be 0 or in (0, contact_eta - 1)");
+  if (!(p.attraction_reach >= 0 && p.attraction_reach <= 10)) bad("attraction_reach must be in [0, 10]");
   if (!(p.removal_hold_force >= 0 && p.removal_hold_force < p.attraction_force))
     bad("removal_hold_force must be in [0, attraction_force)");
   if (!(p.step3_dt > 0 && p.step3_dt <= 0.4)) bad("step3_dt must be in (0, 0.4] (stability)");
@@ -544,15 +565,9 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
     // Once the gaps exceed the contact band (Z = 0 after growth) growing further buys nothing.
     if (scale >= p.contact_eta + 0.002 || g < p.min_growth_increment) break;
   }
-  if (scale < 1) {
-    throw UnreachablePacking("packing: the growth step jammed at " + fmt_double(scale) +
-                                 " of the full radii; density " + fmt_double(p.density) +
-                                 " cannot be reached by this protocol (closest Z: none, no packing made)",
-                             0);
-  }
-  const double t2 = seconds_since(t_start);
+  const double z_goal = p.target_z;
 
-  // Step 3: attraction, interrupted when the mean Z after overlap removal is at Z0.
+  // Step 3's kernels, and the overlap removal (used by step 2b too).
   KernelParams att;
   att.kind = Kernel::attract;
   att.range = p.attraction_range;
@@ -564,12 +579,9 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   KernelParams rep = att;
   rep.attraction = p.removal_hold_force;
   rep.dashpot = 0;
-  nl.xref.clear();
-  std::fill(s.v.begin(), s.v.end(), 0.0);
-
-  // Overlap removal on a copy, returning the Z it ends with.
   long removal_iters = 0;
   double t_removal = 0;
+  // Overlap removal in place, returning the Z it ends with (NaN when it does not converge).
   auto remove_overlaps = [&](System& sys) {
     const auto t0 = Clock::now();
     NeighborList nl2;
@@ -580,7 +592,48 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
     return mean_z_of(rr.last, sys.n);
   };
 
-  const double z_goal = p.target_z;
+  // Step 2b, soft inflation: when the hard growth jammed short of the full radii, or left the
+  // mean Z so high that step 3 has no room (dense mono packings: Z ~ 6.5 at 0.630), the
+  // repulsion is extended to (1 + gap_envelope)(r_i + r_j) and relaxed to force balance, the
+  // inflated spheres overlapping each other. The true spheres then keep gaps of up to the
+  // envelope, spread fairly evenly, and the overlaps of the true spheres it leaves are removed.
+  double inflated_to = 0;
+  {
+    double z_grown = std::numeric_limits<double>::quiet_NaN();
+    if (scale >= 1) {
+      System t = s;
+      z_grown = remove_overlaps(t);
+    }
+    const bool crowded = !(z_grown <= z_goal - p.gap_trigger);
+    if (p.gap_envelope > 0 && crowded) {
+      const double target = 1 + p.gap_envelope;
+      double sc = scale;
+      while (sc < target) {
+        sc = std::min(target, sc + 0.005);
+        grow.scale = sc;
+        RelaxResult rr = fire_relax(s, nl, grow, 0, 10 * p.growth_relax_budget, threads, kInflationForceTol);
+        grow_iters += rr.iterations;
+        report(2, grow_iters, 0, rr.last.max_overlap);
+      }
+      inflated_to = sc;
+      if (!std::isfinite(remove_overlaps(s)))
+        throw UnreachablePacking("packing: overlap removal after the soft inflation did not converge at density " +
+                                     fmt_double(p.density) + " (closest Z: none, no packing made)",
+                                 0);
+      nl.xref.clear();
+    } else if (scale < 1) {
+      throw UnreachablePacking("packing: the growth step jammed at " + fmt_double(scale) +
+                                   " of the full radii; density " + fmt_double(p.density) +
+                                   " cannot be reached by this protocol (closest Z: none, no packing made)",
+                               0);
+    }
+  }
+  const double t2 = seconds_since(t_start);
+  const double t_removal_growth = t_removal;
+
+  nl.xref.clear();
+  std::fill(s.v.begin(), s.v.end(), 0.0);
+
   const double z_window = 0.6 * p.z_tolerance;
   double best_z = -1, best_dev = std::numeric_limits<double>::infinity();
   const double dt = p.step3_dt, damping = p.step3_damping;
@@ -620,12 +673,17 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   };
   std::vector<Snap> ring;
   const std::size_t ring_max = 48;
-  const int snap_every = 10;
+  const int snap_every = 10;  // and whenever Z rose by 0.02 since the last snapshot
+  double snap_z = -1;
+  long extended_at = -1;
+  // The extended reach, capped so that the neighbour list still fits the periodic box.
+  const double reach_cap = std::max(
+      0.0, std::min(p.attraction_reach, 0.999 * (0.5 * s.L - kSkin - list_factor(att) * 2 * s.rmax())));
   double loss = 0;  // Z lost by overlap removal at the last trial
   const int n3 = 3 * s.n;
   while (!accepted) {
-    if (it >= p.max_iterations || trials > 60) break;
-    nl.ensure(s, list_factor(att), kSkin, threads);
+    if (it >= p.max_iterations || trials > 150) break;
+    nl.ensure(s, list_factor(att), kernel_reach(att), kSkin, threads);
     const ForceSum fs = compute_forces(s, nl, att, threads);
     const double z = mean_z_of(fs, s.n);
     if (it % 200 == 0) report(3, it, z, fs.max_overlap);
@@ -633,14 +691,26 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
       z_max_seen = z;
       stall_since = it;
     }
+    if (it - stall_since > 3000 && extended_at < 0 && (p.attraction_shell > 0 || p.attraction_reach > 0)) {
+      // Z stalls (dense packings, high Z0): extended attraction. The pull reaches further, and
+      // the repulsion starts a little outside contact, so that squeezed contacts stay inside
+      // the contact band and the overlap removal afterwards has little to undo.
+      extended_at = it;
+      att.scale = 1 + p.attraction_shell;
+      att.reach = reach_cap;
+      att.attraction = p.attraction_force;
+      nl.xref.clear();
+      stall_since = it;
+    }
     if (it - stall_since > 3000 && att.attraction < 8 * p.attraction_force) {
       att.attraction *= 2;  // Z stalls: pull harder (the overlap removal undoes the extra squeeze)
       stall_since = it;
     }
     if (it - stall_since > 20000) break;  // no growth of Z even at the strongest pull: saturated
-    if (it % snap_every == 0 && z >= z_goal - 1) {
+    if ((it % snap_every == 0 || z >= snap_z + 0.02) && z >= z_goal - 1) {
       if (ring.size() == ring_max) ring.erase(ring.begin());
       ring.push_back({z, s});
+      snap_z = z;
     }
     if (z >= z_goal + loss) {
       const double zf = trial_at(s);
@@ -711,6 +781,10 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   m["param.contact_eta"] = fmt_double(p.contact_eta);
   m["param.growth_envelope"] = fmt_double(p.growth_envelope);
   m["param.attraction_range"] = fmt_double(p.attraction_range);
+  m["param.gap_envelope"] = fmt_double(p.gap_envelope);
+  m["param.gap_trigger"] = fmt_double(p.gap_trigger);
+  m["param.attraction_shell"] = fmt_double(p.attraction_shell);
+  m["param.attraction_reach"] = fmt_double(p.attraction_reach);
   m["param.attraction_force"] = fmt_double(p.attraction_force);
   m["param.removal_hold_force"] = fmt_double(p.removal_hold_force);
   m["param.step3_dt"] = fmt_double(p.step3_dt);
@@ -741,15 +815,17 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   m["size.mean_r_m"] = fmt_double(sr / n);
   m["size.r3_mean_cbrt_m"] = fmt_double(std::cbrt(sr3 / n));
   m["growth.final_scale"] = fmt_double(scale);
+  m["growth.inflated_to"] = fmt_double(inflated_to);  // 0: no soft inflation (step 2b)
+  m["attraction.extended_at"] = std::to_string(extended_at);  // -1: no extended attraction
   m["iterations.growth"] = std::to_string(grow_iters);
   m["iterations.attraction"] = std::to_string(it);
   m["iterations.removal"] = std::to_string(removal_iters);
   m["removal_trials"] = std::to_string(trials);
   m["time_s.total"] = fmt_double(seconds_since(t_start));
   m["time_s.placement"] = fmt_double(t1);
-  m["time_s.growth"] = fmt_double(t2 - t1);
-  m["time_s.attraction"] = fmt_double(t3 - t2 - t_removal);
-  m["time_s.removal"] = fmt_double(t_removal);
+  m["time_s.growth"] = fmt_double(t2 - t1);  // with the soft inflation and its overlap removal
+  m["time_s.attraction"] = fmt_double(t3 - t2 - (t_removal - t_removal_growth));
+  m["time_s.removal"] = fmt_double(t_removal - t_removal_growth);
   report(4, it, st.mean_z, st.max_overlap_fraction);
   return c;
 }

@@ -2,6 +2,16 @@
 // Green packings with a chosen initial coordination number (MODEL.md section 8, the paper's
 // three steps): random placement at half radii, growth with short-range repulsion, relaxation
 // with a long-range attraction stopped at the requested mean Z, removal of residual overlaps.
+//
+// Two extensions make the dense samples reachable (docs/model-choices.md, "Green packings"):
+//  - step 2b, soft inflation: where the hard growth jams short of full size or leaves the mean Z
+//    above Z0 - gap_trigger (mono-sized spheres at 0.630: Z ~ 6.5 after growth), the repulsion is
+//    extended to (1 + gap_envelope)(r_i + r_j) and relaxed to force balance; the true spheres
+//    keep gaps (Z ~ 2), which step 3 closes up to Z0, as in the paper where step 2 "results in
+//    small coordination numbers" and step 3 raises them;
+//  - extended attraction in step 3: when Z stalls, the pull reaches attraction_reach further and
+//    the repulsion starts attraction_shell outside contact, so that the overlap removal does not
+//    undo the contacts (log-normal spheres at 0.631, Z0 = 6).
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -32,8 +42,16 @@ struct PackingParams {
   // stiffness times the median radius). Defaults are what the twelve paper samples were made with.
   double growth_envelope = 0.02;        // step 2 grows radii to (1 + this) where not jammed, so
                                         // that gaps start wide and Z starts low
+  double gap_envelope = 0.02;           // step 2b: soft inflation of the repulsion to (1 + this)(r_i + r_j)
+                                        // when the growth jammed short of full size or left Z too high
+                                        // (0 disables)
+  double gap_trigger = 1;               // step 2b runs when the mean Z after growth > Z0 - this
   double attraction_range = 0.25;       // step 3: attraction acts while r_ij < (1 + this)(r_i + r_j)
   double attraction_force = 1e-3;       // step 3: attraction magnitude
+  double attraction_shell = 0.004;      // step 3 extended (after a first stall of Z): the repulsion starts at
+                                        // (1 + this)(r_i + r_j); must stay inside the contact band
+  double attraction_reach = 2;          // step 3 extended: attraction also while r_ij < r_i + r_j + this
+                                        // (capped by the box); shell = reach = 0: no extended attraction
   double removal_hold_force = 2e-5;     // overlap removal: weak attraction kept to hold contacts
   double step3_dt = 0.2;                // step 3 damped dynamics: time step (mass 1, stiffness 1)
   double step3_damping = 0.02;          // step 3: global viscous damping rate
