@@ -149,7 +149,7 @@ TEST(ParamsJson, StructSizesTripWireForNewFields) {
   EXPECT_EQ(sizeof(TemperatureSegment), 32u);
   EXPECT_EQ(sizeof(ExplicitOptions), 64u);
   EXPECT_EQ(sizeof(SimulationParams), 376u);
-  EXPECT_EQ(sizeof(PackingParams), 176u);
+  EXPECT_EQ(sizeof(PackingParams), 208u);
 }
 
 TEST(ParamsJson, ResolvedFormsPassTheShippedSchema) {

@@ -561,6 +561,10 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
     }
     s = saved;  // jammed at this increment: retry smaller, stop when the increments are tiny
     nl.xref.clear();
+    // Jammed inside the contact band: creeping on in ever smaller increments is slow (tens of
+    // thousands of iterations at 56,000 particles), Z would stay high, and the soft inflation
+    // (step 2b) takes over.
+    if (p.gap_envelope > 0 && scale < p.contact_eta) break;
     g *= 0.5;
     // Once the gaps exceed the contact band (Z = 0 after growth) growing further buys nothing.
     if (scale >= p.contact_eta + 0.002 || g < p.min_growth_increment) break;
@@ -609,9 +613,11 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
       const double target = 1 + p.gap_envelope;
       double sc = scale;
       while (sc < target) {
-        sc = std::min(target, sc + 0.005);
+        sc = std::min(target, sc + 0.01);
         grow.scale = sc;
-        RelaxResult rr = fire_relax(s, nl, grow, 0, 10 * p.growth_relax_budget, threads, kInflationForceTol);
+        // The intermediate increments are only a path: relaxed loosely; the last one tightly.
+        const double ftol = sc < target ? 10 * kInflationForceTol : kInflationForceTol;
+        RelaxResult rr = fire_relax(s, nl, grow, 0, 10 * p.growth_relax_budget, threads, ftol);
         grow_iters += rr.iterations;
         report(2, grow_iters, 0, rr.last.max_overlap);
       }
