@@ -1,5 +1,5 @@
 // The CI mini-campaign (studies/ci-mini.json: the paper's 4 setups scaled down, Z0 4 and 6, both
-// variants, less the samples the generator cannot reach yet) end to end: every run done, integrity ok, curves and summaries present, the db
+// variants) end to end: every run done, integrity ok, curves and summaries present, the db
 // readable by the plain `sqlite3` client, a second `campaign run` starts nothing.
 #include <cstdio>
 #include <string>
@@ -32,7 +32,7 @@ TEST(CiMiniCampaign, RunsEndToEnd) {
 
   Store store(Db::open(db, OpenMode::read_only));
   const long runs = scalar(store.db(), "SELECT count(*) FROM runs WHERE study = 'ci-mini'");
-  EXPECT_EQ(runs, 10);  // 4 setups x Z0 {4, 6} x 2 variants, less the 3 excluded samples
+  EXPECT_EQ(runs, 16);  // 4 setups x Z0 {4, 6} x 2 variants
   expect_campaign_complete(db, t.path / "ci-mini.work", runs);
   // Each run has a curve from t = 0 and a summary; the stop criterion (density 0.75, one hour
   // or 20,000 steps) was the reason it ended.

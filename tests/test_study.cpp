@@ -55,7 +55,7 @@ TEST(Study, ShippedStudiesExpandToTheDocumentedCounts) {
   struct Expect {
     const char* file;
     std::size_t runs, packings;
-  } cases[] = {{"ci-mini.json", 10, 5},
+  } cases[] = {{"ci-mini.json", 16, 8},
                {"paper.json", 24, 12},
                {"paper-small.json", 24, 12},
                {"examples/step-size-convergence.json", 40, 8}};
