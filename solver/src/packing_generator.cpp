@@ -682,6 +682,8 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   const int snap_every = 10;  // and whenever Z rose by 0.02 since the last snapshot
   double snap_z = -1;
   long extended_at = -1;
+  long window_start = 0;
+  double z_at_window = -1;
   // The extended reach, capped so that the neighbour list still fits the periodic box.
   const double reach_cap = std::max(
       0.0, std::min(p.attraction_reach, 0.999 * (0.5 * s.L - kSkin - list_factor(att) * 2 * s.rmax())));
@@ -697,19 +699,26 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
       z_max_seen = z;
       stall_since = it;
     }
-    if (it - stall_since > 3000 && extended_at < 0 && (p.attraction_shell > 0 || p.attraction_reach > 0)) {
-      // Z stalls (dense packings, high Z0): extended attraction. The pull reaches further, and
-      // the repulsion starts a little outside contact, so that squeezed contacts stay inside
-      // the contact band and the overlap removal afterwards has little to undo.
+    // Z stalls (less than 0.03 gained in a window of 3000 iterations; at 38,000 particles Z
+    // creeps on by ~0.01 per 2000 iterations near 5.9).
+    bool stalled = false;
+    if (it - window_start >= 3000) {
+      stalled = z_max_seen < z_at_window + 0.03;
+      window_start = it;
+      z_at_window = z_max_seen;
+    }
+    if (stalled && extended_at < 0 && (p.attraction_shell > 0 || p.attraction_reach > 0)) {
+      // Dense packings, high Z0: extended attraction. The pull reaches further, and the
+      // repulsion starts a little outside contact, so that squeezed contacts stay inside the
+      // contact band and the overlap removal afterwards has little to undo.
       extended_at = it;
       att.scale = 1 + p.attraction_shell;
       att.reach = reach_cap;
       att.attraction = p.attraction_force;
       nl.xref.clear();
       stall_since = it;
-    }
-    if (it - stall_since > 3000 && att.attraction < 8 * p.attraction_force) {
-      att.attraction *= 2;  // Z stalls: pull harder (the overlap removal undoes the extra squeeze)
+    } else if (stalled && att.attraction < 8 * p.attraction_force) {
+      att.attraction *= 2;  // pull harder (the overlap removal undoes the extra squeeze)
       stall_since = it;
     }
     if (it - stall_since > 20000) break;  // no growth of Z even at the strongest pull: saturated
