@@ -59,9 +59,12 @@ def main():
     if not rows:
         die(f"no runs of study {a.study} in {a.db}")
     data = {}  # family -> N -> list of (t80, z80, cpu)
+    full_n, seeds_of = {}, {}  # the largest N of each family in the study, finished or not
     missing = 0
     for run_id, setup, status, t80, cpu in rows:
         fam, n = setup.rsplit("-", 1)
+        full_n[fam] = max(full_n.get(fam, 0), int(n))
+        seeds_of[(fam, int(n))] = seeds_of.get((fam, int(n)), 0) + 1
         z80 = z_at_density(db, run_id) if status == "done" else None
         if status != "done" or t80 is None or z80 is None:
             missing += 1
@@ -76,6 +79,15 @@ def main():
         w.writerow(["setup", "n_particles", "seeds", "t80_mean_s", "t80_sd_s", "z80_mean", "z80_sd", "cpu_s_mean"])
         for fam in sorted(data):
             ns = sorted(data[fam])
+            if ns[-1] != full_n[fam] or len(data[fam][ns[-1]]) < seeds_of[(fam, ns[-1])]:
+                # The full size is not finished for every seed: no recommendation yet.
+                for n in ns:
+                    v = data[fam][n]
+                    (tm, ts), (zm, zs), (cm, _) = stats([x[0] for x in v]), stats([x[1] for x in v]), stats([x[2] for x in v])
+                    w.writerow([fam, n, len(v), tm, ts, zm, zs, cm])
+                    table.append(f"| {fam} | {n} | {len(v)} | {tm:.1f} | {ts:.2f} | {zm:.3f} | {zs:.3f} | {cm:.1f} |")
+                recommend[fam] = (None, full_n[fam], 0, None, None)
+                continue
             full = data[fam][ns[-1]]
             lo_t, hi_t = min(x[0] for x in full), max(x[0] for x in full)
             lo_z, hi_z = min(x[1] for x in full), max(x[1] for x in full)
@@ -98,10 +110,14 @@ def main():
     if missing:
         lines.append(f"{missing} run(s) not finished or without a time to 0.80: left out.\n")
     for fam, (rec, nfull, seeds, rt, rz) in sorted(recommend.items()):
-        where = (f"**N = {rec}**: from it on, the mean over the seeds of both t_0.80 and Z(0.80) lies inside the "
-                 f"range of the {seeds} full-size seeds (N = {nfull}: t_0.80 {rt[0]:.1f}–{rt[1]:.1f} s, "
-                 f"Z {rz[0]:.3f}–{rz[1]:.3f})") if rec else \
-                f"no smaller N lies inside the full-size range (N = {nfull}, {seeds} seeds)"
+        if rec:
+            where = (f"**N = {rec}**: from it on, the mean over the seeds of both t_0.80 and Z(0.80) lies inside "
+                     f"the range of the {seeds} full-size seeds (N = {nfull}: t_0.80 {rt[0]:.1f}–{rt[1]:.1f} s, "
+                     f"Z {rz[0]:.3f}–{rz[1]:.3f})")
+        elif seeds == 0:
+            where = f"no recommendation: the full size (N = {nfull}) has not finished for every seed"
+        else:
+            where = f"no smaller N lies inside the full-size range (N = {nfull}, {seeds} seeds)"
         lines.append(f"- setup {fam}: {where}.")
     text = "\n".join(lines) + "\n"
     with open(os.path.join(a.out, "sample-size.md"), "w") as f:
