@@ -246,7 +246,11 @@ struct Simulation::Impl {
                   "particle " + std::to_string(id[sys.singular_particle]) + " (Z = " +
                       std::to_string(z[sys.singular_particle]) +
                       ") has a motion without resistance (no contact, or with Z <= 2 the rotation about "
-                      "the line through its contact points) and background_drag = 0");
+                      "the line through its contact points) " +
+                      (params.quasi_static.background_drag > 0
+                           ? "that background_drag = " + std::to_string(params.quasi_static.background_drag) +
+                                 " resists too weakly (a block pivot below 1e-12 of its diagonal)"
+                           : std::string("and background_drag = 0")));
     last_solve = solve(sys, qs, params.quasi_static.cg_tolerance, params.quasi_static.cg_max_iterations);
     cg_iterations_total += last_solve.iterations;
     if (!last_solve.finite) return fail(Failure::non_finite, "the velocity solve produced non-finite values");
