@@ -156,7 +156,9 @@ TEST(CampaignCli, TwoEnginesOnOneDbNeverRunTheSameRunTwice) {
 TEST(CampaignCli, TimedOutRunsAreRetriedFromTheirCheckpoint) {
   TempDir t("timeout");
   const std::string study = t.file("to.json"), db = t.file("to.db");
-  write_text(study, tiny_study_json("to", 1, 0.88));
+  // Steps 5x smaller than the other tests': each run takes several 0.5 s attempts even on a fast,
+  // idle machine.
+  write_text(study, tiny_study_json("to", 1, 0.88, 0.0002));
   auto r = run_sinter({"campaign", "run", study, "--db", db, "--jobs", "2", "--checkpoint-s", "0.1",
                        "--timeout-s", "0.5", "--max-attempts", "200", "--quiet"}, t.path);
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -41,7 +41,7 @@ struct TempDir {
 // A small study: 150 particles, stops at density `stop_density`; `runs` = 4 * replicates. Small
 // Euler steps (not the defaults) so that a run lasts long enough for the tests to interrupt it.
 inline std::string tiny_study_json(const std::string& name, int replicates = 1,
-                                   double stop_density = 0.80) {
+                                   double stop_density = 0.80, double step_strain = 0.001) {
   std::ostringstream s;
   s << R"({"name": ")" << name << R"(", "seed": 11,
   "setups": {"a": {"n_particles": 150, "distribution": "mono", "density": 0.556, "median_radius_nm": 75}},
@@ -50,7 +50,7 @@ inline std::string tiny_study_json(const std::string& name, int replicates = 1,
   "base": {
     "temperature": {"start_C": 1150, "segments": [{"ramp_K_per_min": 25, "to_C": 1350}, {"hold_s": 0}]},
     "scheme": "quasi_static",
-    "quasi_static": {"integrator": "euler", "max_step_strain": 0.001},
+    "quasi_static": {"integrator": "euler", "max_step_strain": )" << step_strain << R"(},
     "stop": {"density": )" << stop_density << R"(, "time_s": 3600, "steps": 5000}}})";
   return s.str();
 }

@@ -136,7 +136,7 @@ TEST(Resume, InterruptCheckpointsAndTheSameCommandContinues) {
 TEST(Resume, KilledChildOnlyAffectsItsRunWhichResumes) {
   TempDir t("child");
   const std::string study = t.file("child.json"), db = t.file("child.db");
-  write_text(study, tiny_study_json("child", 1, 0.84));
+  write_text(study, tiny_study_json("child", 1, 0.84, 0.0002));  // long enough to kill mid-run
   pid_t engine = spawn_sinter(run_args(study, db), t.file("out.txt"), t.file("err.txt"));
   std::string victim;
   int child = 0;
