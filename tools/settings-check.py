@@ -10,21 +10,12 @@ density 0.75, 0.80 and 0.85, the largest |Z(rho) - Z_ref(rho)| (interpolated in 
 cost (CPU seconds from provenance, CG iterations, steps). Reads only the database's views.
 """
 import argparse
-import bisect
 import json
 import os
 import sqlite3
 import sys
 
-
-def interp(xs, ys, x):
-    k = bisect.bisect_left(xs, x)
-    if k <= 0:
-        return ys[0]
-    if k >= len(xs):
-        return ys[-1]
-    f = (x - xs[k - 1]) / (xs[k] - xs[k - 1]) if xs[k] > xs[k - 1] else 0.0
-    return ys[k - 1] + f * (ys[k] - ys[k - 1])
+from studydb import interpolate  # tools/studydb.py, shared by the study scripts
 
 
 def main():
@@ -73,11 +64,12 @@ def main():
                 continue
             t, d, z = curve(r["id"])
             lo, hi = max(t[0], tr[0]), min(t[-1], tr[-1])
-            drho = max((abs(di - interp(tr, dr, ti)) for ti, di in zip(t, d) if lo <= ti <= hi), default=0.0)
+            ref_by_t = list(zip(tr, dr))
+            drho = max((abs(di - interpolate(ref_by_t, ti)) for ti, di in zip(t, d) if lo <= ti <= hi), default=0.0)
             dlo, dhi = max(min(d), min(dr)), min(max(d), max(dr))
             # Z against density: reference curve sorted by density (densification is monotone).
             ref_by_rho = sorted(zip(dr, zr))
-            dz = max((abs(zi - interp([p[0] for p in ref_by_rho], [p[1] for p in ref_by_rho], di))
+            dz = max((abs(zi - interpolate(ref_by_rho, di))
                       for di, zi in zip(d, z) if dlo <= di <= dhi), default=0.0)
             terr = []
             for k in range(3):
