@@ -185,6 +185,55 @@ TEST(BlockInverse, ParticleWithoutResistanceIsSingular) {
   EXPECT_NE(sim.summary().failure_message.find("particle 4 "), std::string::npos) << sim.summary().failure_message;
 }
 
+TEST(BlockInverse, StiffContactOfAOneContactParticleIsRegularWithDrag) {
+  // Two touching spheres, Z = 1 each: rolling and twist about the normal are resisted by the
+  // drag alone, so the smallest scaled pivot is ~2 drag / eta_t. At drag 1e-14 (of the mean
+  // eta_n) that is below the fixed 1e-12 floor the blocks used to be held to (what made a Z = 1
+  // particle of paper-small setup 4, Z0 = 5, fail at density 0.873), yet the block is SPD: it
+  // must be inverted, as well as round-off allows. Without drag (or with drag below round-off)
+  // it stays singular.
+  const double R = 75e-9;
+  Configuration c;
+  c.box_m = 20 * R;
+  c.position_m = {Vec3(5 * R, 5 * R, 5 * R), Vec3(5 * R + 1.9 * R, 5 * R, 5 * R)};
+  c.radius_m.assign(2, R);
+  const auto contacts = brute_force_contacts(c.position_m, c.radius_m, c.box_m, 1.008);
+  ASSERT_EQ(contacts.size(), 1u);
+  const auto z = reference::coordination(contacts, c.size());
+  const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, shipped_equilibrium_surfaces(), 1500, 1.0);
+  const double V = std::pow(c.box_m, 3);
+  for (double drag : {0.0, 1e-20}) {
+    QuasiStaticSystem sys;
+    sys.assemble(contacts, c.radius_m, z, law, V, 0, drag, Preconditioner::block_jacobi, 1);
+    EXPECT_GE(sys.singular_particle, 0) << "drag " << drag;
+  }
+  const double drag = 1e-14;
+  QuasiStaticSystem sys;
+  sys.assemble(contacts, c.radius_m, z, law, V, 0, drag, Preconditioner::block_jacobi, 1);
+  ASSERT_EQ(sys.singular_particle, -1);
+  const reference::DenseSystem ref = reference::assemble(contacts, c.radius_m, law, V, 0, drag);
+  const double eps = std::numeric_limits<double>::epsilon();
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0, 1);
+  for (int i = 0; i < 2; ++i) {
+    const Mat6 B = ref.K.block<6, 6>(6 * i, 6 * i);
+    Mat6 out;
+    EXPECT_FALSE(invert(B, out)) << "the old fixed floor (1e-12) would reject particle " << i;
+    const Eigen::Matrix<double, 6, 1> sc = B.diagonal().cwiseSqrt();
+    const Mat6 Bs = sc.cwiseInverse().asDiagonal() * B * sc.cwiseInverse().asDiagonal();
+    const Mat6 P = sc.asDiagonal() * pc_block(sys, i) * sc.asDiagonal();
+    Eigen::JacobiSVD<Mat6> svd(Bs);
+    const double cond = svd.singularValues()(0) / svd.singularValues()(5);
+    EXPECT_GT(cond, 1e12);  // the case this test is about
+    for (int t = 0; t < 4; ++t) {
+      Eigen::Matrix<double, 6, 1> x;
+      for (int k = 0; k < 6; ++k) x[k] = g(rng);
+      // Backward-stability bound, as in NearSingularBlocksInvertAsWellAsLdlt.
+      EXPECT_LE((Bs * (P * x) - x).norm() / x.norm(), 10 * eps * cond) << "particle " << i;
+    }
+  }
+}
+
 TEST(LawPass, ZWeightTableEqualsEvaluate) {
   // The law pass takes (Z, w) from a per-step table by z_i + z_j: rows must equal a direct
   // ContactLaw::evaluate bit for bit (same operations), for each contact_z option.

@@ -48,17 +48,27 @@ inline double sym_det(const Eigen::Matrix3d& M) {
 }
 }  // namespace
 
+double detail::block_pivot_floor(const Eigen::Matrix3d& A, const Eigen::Matrix3d& D, double drag_u,
+                                 double drag_w) {
+  // Block = PSD contact part + diag(drag_u I, drag_w I): its unit-diagonal scaling has every
+  // eigenvalue (so every Cholesky pivot) >= f. Half of f is a safe test down to round-off.
+  const double f = std::min(drag_u / A.diagonal().maxCoeff(), drag_w / D.diagonal().maxCoeff());
+  if (!(f > 0)) return 1e-12;
+  return std::clamp(0.5 * f, 1e-15, 1e-12);
+}
+
 bool detail::invert_spd_block(const Eigen::Matrix3d& A, const Eigen::Matrix3d& C,
-                              const Eigen::Matrix3d& D, Eigen::Matrix<double, 6, 6>& out) {
+                              const Eigen::Matrix3d& D, Eigen::Matrix<double, 6, 6>& out,
+                              double pivot_floor) {
   // Pivots are scaled by the block's own diagonal, as a Cholesky of the unit-diagonal 6x6 would
   // see them (translational and rotational entries differ by ~R^2).
   const double detA = sym_det(A);
-  if (!(min_scaled_pivot(A, detA, A.diagonal()) > 1e-12)) return false;
+  if (!(min_scaled_pivot(A, detA, A.diagonal()) > pivot_floor)) return false;
   const Eigen::Matrix3d Ai = sym_inverse(A, detA);
   const Eigen::Matrix3d G = Ai * C;                                        // A^-1 C
   const Eigen::Matrix3d S = D - sym_upper(C.transpose() * G);
   const double detS = sym_det(S);
-  if (!(min_scaled_pivot(S, detS, D.diagonal()) > 1e-12)) return false;
+  if (!(min_scaled_pivot(S, detS, D.diagonal()) > pivot_floor)) return false;
   const Eigen::Matrix3d Si = sym_inverse(S, detS);
   const Eigen::Matrix3d H = G * Si;
   out.block<3, 3>(0, 0) = sym_upper(Ai + H * G.transpose());
@@ -214,7 +224,7 @@ void QuasiStaticSystem::assemble_preconditioner(Preconditioner pc) {
       A << du + u00, u01, u02, u01, du + u11, u12, u02, u12, du + u22;
       C << 0, -cz, cy, cz, 0, -cx, -cy, cx, 0;
       D << dw - w00, -w01, -w02, -w01, dw - w11, -w12, -w02, -w12, dw - w22;
-      if (!detail::invert_spd_block(A, C, D, P)) {
+      if (!detail::invert_spd_block(A, C, D, P, detail::block_pivot_floor(A, D, drag, drag * r2_[i]))) {
         if (sing[tid] < 0) sing[tid] = static_cast<int>(i);
         P.setZero();
       }

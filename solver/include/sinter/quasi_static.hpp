@@ -78,9 +78,14 @@ namespace detail {
 // Inverse of the symmetric 6x6 block [A C; C^T D] (A, D symmetric 3x3) by its 3x3 structure:
 // A^-1 and the Schur complement S = D - C^T A^-1 C, both by cofactors. Returns false (out
 // untouched) unless the block is positive definite with every Cholesky pivot of its
-// unit-diagonal scaling (order A, then S) above 1e-12.
+// unit-diagonal scaling (order A, then S) above pivot_floor.
 bool invert_spd_block(const Eigen::Matrix3d& A, const Eigen::Matrix3d& C, const Eigen::Matrix3d& D,
-                      Eigen::Matrix<double, 6, 6>& out);
+                      Eigen::Matrix<double, 6, 6>& out, double pivot_floor = 1e-12);
+// The pivot floor for a block whose diagonal holds drag_u (translations) and drag_w (rotations)
+// of background drag: 1e-12 without drag; with drag, half the smallest pivot the drag alone
+// guarantees when that is smaller (a stiff contact's twist or roll on a Z <= 2 particle, which
+// only the drag resists, is then regular), but never below 1e-15 (round-off would dominate).
+double block_pivot_floor(const Eigen::Matrix3d& A, const Eigen::Matrix3d& D, double drag_u, double drag_w);
 }  // namespace detail
 
 struct SolveReport {
