@@ -88,6 +88,27 @@ TEST(EquilibriumTables, LinearExtrapolationBeyondTheEnds) {
   EXPECT_NEAR(t.bcc(2.06 + 1e-9).Fhat, t.bcc(2.06).Fhat, 1e-8);  // continuous at the end
 }
 
+TEST(EquilibriumTables, ExtrapolationBelowTheTablesIsHeldBelowS15) {
+  const auto& t = shipped_equilibrium_surfaces();
+  // Linear between the low end and kHoldBelowS (second differences vanish, 1e-12)...
+  const double a = t.bcc(1.60).X, b = t.bcc(1.65).X, c = t.bcc(1.70).X;
+  EXPECT_NEAR(a - 2 * b + c, 0.0, 1e-12);
+  // ... then constant (bitwise: the same extrapolation at the same point), still flagged. Before,
+  // the straight line went on: a sphere sunk into a bigger one (s < 0) got a neck of ~0 and a
+  // normal viscosity 1e-9 of the mean (paper-small setup 2, Z0 = 6, stalled at density 0.827).
+  for (const SurfaceTable* tab : {&t.sc, &t.bcc})
+    for (double s : {1.4, 0.5, -0.3}) {
+      EXPECT_EQ((*tab)(s).X, (*tab)(kHoldBelowS).X) << "s " << s;
+      EXPECT_EQ((*tab)(s).Fhat, (*tab)(kHoldBelowS).Fhat) << "s " << s;
+      EXPECT_TRUE((*tab)(s).out_of_range);
+    }
+  // At a large blend weight (pair Z = 17.5: w = 5.75) the neck stays finite: X(1.5) > 0.5 (table).
+  const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, t, 1500, 8);
+  const ContactCoefficients deep = law.evaluate(75e-9, 75e-9, 7.5e-9, 17, 18);  // s = 0.1
+  EXPECT_NEAR(deep.s, 0.1, 1e-12);
+  EXPECT_GT(deep.neck_ratio, 0.5);
+}
+
 TEST(EquilibriumTables, MalformedFileIsRefusedWithItsName) {
   const std::string path = ::testing::TempDir() + "/bad_table.csv";
   std::ofstream(path) << "lattice,Z,psi_deg,s,branch,X,Fhat,trusted\nsc,6,60,abc,open_pores,0.4,1.7,1\n";

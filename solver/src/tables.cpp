@@ -93,7 +93,12 @@ SurfaceBranch::SurfaceBranch(const std::vector<double>& s, const std::vector<dou
 }
 
 SurfacePoint SurfaceBranch::extrapolate(double s) const {
-  if (s < lo_) return {X_lo_ + dX_lo_ * (s - lo_), F_lo_ + dF_lo_ * (s - lo_), true};
+  if (s < lo_) {
+    // Held below kHoldBelowS: there a straight line would take X (so eta ~ X^4) to zero or below
+    // for large blend weights, and a sphere sinking into a bigger one would move at F_a / drag.
+    const double se = std::max(s, std::min(kHoldBelowS, lo_));
+    return {X_lo_ + dX_lo_ * (se - lo_), F_lo_ + dF_lo_ * (se - lo_), true};
+  }
   if (s > hi_) return {X_hi_ + dX_hi_ * (s - hi_), F_hi_ + dF_hi_ * (s - hi_), true};
   return {std::nan(""), std::nan(""), true};  // NaN s: fails every comparison
 }

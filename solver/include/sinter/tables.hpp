@@ -8,11 +8,14 @@
 //  - sc has two branches (closed pores s <= 1.71, open pores s >= 1.74) with a physical jump of
 //    the force; the jump is kept, placed at s_jump = 1.715 (the midpoint of the untrusted gap);
 //  - beyond a branch's trusted range the value is extrapolated linearly with the end slope and
-//    the evaluation is flagged out of range (counted by the caller).
+//    the evaluation is flagged out of range (counted by the caller); below s = kHoldBelowS the
+//    value is held at its extrapolation there (an overlap of half R* and more: no neck left).
 #include <string>
 #include <vector>
 
 namespace sinter {
+
+inline constexpr double kHoldBelowS = 1.5;  // where the porosity 1 - pi sqrt(3) / s^3 is -0.61
 
 struct SurfacePoint {
   double X = 0, Fhat = 0;
