@@ -35,6 +35,18 @@ def z_at_density(points, rho):
     return studydb.interpolate(points, rho)
 
 
+def per_z0_rows(setups, run, cell):
+    """One table row per setup: cell(density-Z curve) of its variable-Z runs at Z0 = 4, 5, 6."""
+    rows = []
+    for s in setups:
+        cells = []
+        for z0 in Z0S:
+            r = run(s, z0, "variable_z")
+            cells.append(cell(r["dz"]) if r and r["dz"] else "–")
+        rows.append(f"| {s} | " + " | ".join(cells) + " |")
+    return rows
+
+
 def main():
     a, con, runs = studydb.load_study(__doc__, "paper")
     by = {}
@@ -92,30 +104,18 @@ def main():
                    " | ".join(fmt(max(zs[x]) - min(zs[x]), ".2f") if len(zs[x]) == 3 else "–" for x in levels) + " |")
     out += ["", "## (d) Early change of Z: min Z while density < initial + 0.01, minus initial Z (variable Z)", "",
             "| setup | Z0 = 4 | Z0 = 5 | Z0 = 6 |", "|---|---|---|---|"]
-    for s in setups:
-        cells = []
-        for z0 in Z0S:
-            r = run(s, z0, "variable_z")
-            if not r or not r["dz"]:
-                cells.append("–")
-                continue
-            rho0, z_init = r["dz"][0]
-            early = [z for rho, z in r["dz"] if rho < rho0 + 0.01]
-            cells.append(f"{min(early) - z_init:+.3f} (Z {z_init:.2f})")
-        out.append(f"| {s} | " + " | ".join(cells) + " |")
+    def early_min(dz):
+        rho0, z_init = dz[0]
+        return f"{min(z for rho, z in dz if rho < rho0 + 0.01) - z_init:+.3f} (Z {z_init:.2f})"
+
+    out += per_z0_rows(setups, run, early_min)
     out += ["", "## (e) Jump of Z before densification: Z at initial density + 0.005, minus initial Z (variable Z)", "",
             "| setup | Z0 = 4 | Z0 = 5 | Z0 = 6 |", "|---|---|---|---|"]
-    for s in setups:
-        cells = []
-        for z0 in Z0S:
-            r = run(s, z0, "variable_z")
-            if not r or not r["dz"]:
-                cells.append("–")
-                continue
-            rho0, z_init = r["dz"][0]
-            z1 = z_at_density(r["dz"], rho0 + 0.005)
-            cells.append(f"{z1 - z_init:+.3f}" if studydb.finite(z1) else "–")
-        out.append(f"| {s} | " + " | ".join(cells) + " |")
+    def jump(dz):
+        z1 = z_at_density(dz, dz[0][0] + 0.005)
+        return f"{z1 - dz[0][1]:+.3f}" if studydb.finite(z1) else "–"
+
+    out += per_z0_rows(setups, run, jump)
     out += ["", "## (f) Variable Z against constant Z = 8", "",
             "| setup | Z0 | t_0.75 variable / constant | t_0.80 variable / constant | ratio of t_0.80 |",
             "|---|---|---|---|---|"]
