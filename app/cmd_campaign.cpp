@@ -1,4 +1,4 @@
-// `sinter campaign run|plan|status|verify`, `sinter query|export|plot`, and the internal
+// `sinter campaign run|plan|status|verify|prune`, `sinter query|export|plot`, and the internal
 // children `campaign run-one` / `campaign make-packing` the engine starts.
 #include <unistd.h>
 
@@ -82,7 +82,7 @@ int print_status(const std::string& db_path, const std::string& only_study) {
 }  // namespace
 
 void register_campaign(CLI::App& app) {
-  auto* camp = app.add_subcommand("campaign", "Parameter studies: run, plan, status, verify");
+  auto* camp = app.add_subcommand("campaign", "Parameter studies: run, plan, status, verify, prune");
   camp->require_subcommand(1);
 
   // ---- campaign run
@@ -154,6 +154,35 @@ void register_campaign(CLI::App& app) {
       if (!problems.empty()) throw CLI::RuntimeError(1);
       std::printf("%s: ok (integrity_check ok; %ld done runs, each with curve, summary and provenance)\n",
                   path.c_str(), done);
+    });
+  }
+  // ---- campaign prune
+  {
+    auto db = std::make_shared<std::string>();
+    auto study = std::make_shared<std::string>();
+    auto* c = camp->add_subcommand(
+        "prune", "Forget a study (--study) and delete the unfinished runs and packings no study needs");
+    c->add_option("--db", *db, "SQLite store")->required();
+    c->add_option("--study", *study, "Study name to forget first (its done runs are kept)");
+    c->callback([db, study] {
+      if (!fs::is_regular_file(*db)) throw InputError(*db + ": no such database file");
+      Store store(Db::open(*db, OpenMode::read_write));
+      const auto recorded = store.meta("workdir");
+      const auto pruned = store.prune(*study);
+      // Their checkpoints and packing files go only after the db no longer refers to them.
+      if (recorded) {
+        fs::path wd = *recorded;
+        if (wd.is_relative()) wd = fs::absolute(*db).parent_path() / wd;
+        std::error_code ec;
+        for (const auto& id : pruned.runs) fs::remove_all(wd / "runs" / id, ec);
+        for (const auto& id : pruned.packings)
+          for (const char* ext : {".json", ".sinp", ".stderr.log"})
+            fs::remove(wd / "packings" / (id + ext), ec);
+      }
+      if (!study->empty()) std::printf("%s: forgot study %s\n", db->c_str(), study->c_str());
+      std::printf("%s: deleted %zu unfinished runs and %zu unfinished packings that no study needs; "
+                  "%ld done runs belong to no study (kept)\n",
+                  db->c_str(), pruned.runs.size(), pruned.packings.size(), pruned.done_runs_kept);
     });
   }
   // ---- internal children

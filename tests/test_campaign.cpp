@@ -192,3 +192,41 @@ TEST(CampaignCli, SharedPackingIsRegeneratedWhenItsFileIsGone) {
   EXPECT_EQ(scalar(ro, "SELECT count(*) FROM runs WHERE study = 'first' AND attempts = 1"), 4);
   EXPECT_EQ(scalar(ro, "SELECT count(*) FROM attempts WHERE outcome = 'done'"), 8 + 4);
 }
+
+// `campaign prune`: a missing db is not created; an unknown study is named; forgetting a study
+// deletes its unfinished runs (and their checkpoint directories) but keeps the done ones.
+TEST(CampaignCli, PruneForgetsAStudyDeletesItsUnfinishedRunsAndKeepsResults) {
+  TempDir t("prune");
+  const std::string study = t.file("pr.json"), db = t.file("pr.db"), missing = t.file("none.db");
+  auto r = run_sinter({"campaign", "prune", "--db", missing}, t.path);
+  expect_error_naming(r, missing);
+  EXPECT_FALSE(fs::exists(missing));
+  // One attempt of 0.3 s each with checkpoints: the runs fail (timeout) and leave checkpoints.
+  write_text(study, tiny_study_json("pr", 1, 0.88, 0.0002));
+  r = run_sinter({"campaign", "run", study, "--db", db, "--jobs", "2", "--checkpoint-s", "0.05",
+                  "--timeout-s", "0.3", "--max-attempts", "1", "--quiet"}, t.path);
+  Db ro = Db::open(db, OpenMode::read_only);
+  const auto done = scalar(ro, "SELECT count(*) FROM runs WHERE status = 'done'");
+  const auto unfinished = scalar(ro, "SELECT count(*) FROM runs WHERE status <> 'done'");
+  ASSERT_GT(unfinished, 0) << "every run finished within 0.3 s: nothing to prune";
+  const fs::path runs_dir = t.path / "pr.work" / "runs";
+  auto run_dirs = [&] {
+    std::size_t n = 0;
+    for (const auto& e : fs::directory_iterator(runs_dir)) n += e.is_directory();
+    return n;
+  };
+  const std::size_t dirs_before = run_dirs();
+  ASSERT_GE(dirs_before, static_cast<std::size_t>(unfinished));
+  r = run_sinter({"campaign", "prune", "--db", db, "--study", "nope"}, t.path);
+  expect_error_naming(r, db);
+  EXPECT_NE(r.err.find("no study named 'nope' (studies: pr)"), std::string::npos) << r.err;
+  EXPECT_EQ(scalar(ro, "SELECT count(*) FROM runs"), done + unfinished);
+  r = run_sinter({"campaign", "prune", "--db", db, "--study", "pr"}, t.path);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("deleted " + std::to_string(unfinished) + " unfinished runs"), std::string::npos) << r.out;
+  EXPECT_EQ(scalar(ro, "SELECT count(*) FROM study"), 0);
+  EXPECT_EQ(scalar(ro, "SELECT count(*) FROM task WHERE kind = 'run'"), done);
+  EXPECT_EQ(run_dirs(), dirs_before - static_cast<std::size_t>(unfinished));
+  r = run_sinter({"campaign", "verify", "--db", db}, t.path);
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+}

@@ -40,6 +40,7 @@ TEST(CliMemory, EverySubcommandParsesWithoutMemoryErrors) {
       {"campaign", "plan", study},
       {"campaign", "status", study, "--db", db},
       {"campaign", "verify", study, "--db", db},
+      {"campaign", "prune", "--db", db, "--study", "s"},
       {"campaign", "run-one", "--params", study, "--packing", db, "--dir", dir, "--threads", "1",
        "--checkpoint-s", "1"},
       {"campaign", "make-packing", "--params", study, "--out", dir, "--threads", "1"},

@@ -319,6 +319,73 @@ TEST(Store, RetryableFailureRequeuesAndNonRetryableFailsTheRunsOfAPacking) {
   EXPECT_EQ(scalar(s.db(), "SELECT failures FROM task WHERE id='" + p->id + "'"), 2);
 }
 
+TEST(Store, PruneForgetsAStudyAndDeletesOnlyUnfinishedTasksNoStudyNeeds) {
+  TempDir t("store");
+  Store s(Db::open(t.file("a.db"), OpenMode::read_write));
+  s.register_study(tiny_study("alpha", {"Z0"}, 2));
+  s.register_study(tiny_study("beta", {"Z0"}, 2));
+  auto& db = s.db();
+  Owner me = current_owner();
+  // alpha: its packing and one run done; beta: one run claimed by an engine that is alive (me).
+  auto p = s.claim_next("alpha", me);
+  AttemptOutcome ok;
+  ok.status = "done";
+  s.finish_attempt(*p, me, ok, nullptr, nullptr, nullptr, "x.sinp");
+  auto r = s.claim_next("alpha", me);
+  std::vector<Sample> samples(2);
+  samples[1].t_s = 60;
+  Summary sum;
+  sum.stop_reason = "density";
+  ProvenanceInfo prov = engine_provenance(1, 1);
+  s.finish_attempt(*r, me, ok, &samples, &sum, &prov);
+  auto pb = s.claim_next("beta", me);
+  ASSERT_TRUE(pb);
+  const std::int64_t tasks = scalar(db, "SELECT count(*) FROM task");
+  // A running task: refused, nothing changed.
+  try {
+    s.prune("alpha");
+    ADD_FAILURE() << "prune with a running task must be refused";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is running"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM study"), 2);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM member"), 4);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM task"), tasks);
+  AttemptOutcome paused;
+  paused.status = "interrupted";
+  s.finish_attempt(*pb, me, paused, nullptr, nullptr, nullptr);
+  // An unknown study: refused with the known names, nothing changed.
+  try {
+    s.prune("gamma");
+    ADD_FAILURE() << "an unknown study must be refused";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no study named 'gamma' (studies: alpha, beta)"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM member"), 4);
+
+  const Store::Pruned a = s.prune("alpha");
+  EXPECT_EQ(r->id, sha256_hex("alpha0"));
+  EXPECT_EQ(a.runs, std::vector<std::string>{sha256_hex("alpha1")});  // queued, in no study now
+  EXPECT_TRUE(a.packings.empty());  // alpha's packing is done: kept
+  EXPECT_EQ(a.done_runs_kept, 1);   // alpha's done run is a result: kept
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM study WHERE name = 'alpha'"), 0);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM runs"), 2);  // beta's, with the view rebuilt
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM task WHERE id = '" + r->id + "' AND status = 'done'"), 1);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM curves WHERE run_id = '" + r->id + "'"), 2);
+  // An edited study leaves its dropped runs behind; prune without a study deletes them, and
+  // then the packing no run needs (beta's, not done).
+  s.register_study(tiny_study("beta", {"Z0"}, 1));
+  Study empty = tiny_study("beta", {"Z0"}, 0);
+  s.register_study(empty);
+  const Store::Pruned b = s.prune("");
+  EXPECT_EQ(b.runs.size(), 2u);
+  EXPECT_EQ(b.packings, std::vector<std::string>{sha256_hex("packing-beta")});
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM task WHERE kind = 'run'"), 1);  // the done one
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM attempt WHERE task_id = '" + pb->id + "'"), 0);  // had one
+  EXPECT_TRUE(s.verify().empty());
+}
+
 TEST(Export, CsvFieldsAreQuotedPerRfc4180) {
   EXPECT_EQ(csv_field("plain"), "plain");
   EXPECT_EQ(csv_field("a,b"), "\"a,b\"");

@@ -468,15 +468,68 @@ void Store::register_study(const Study& s) {
         ax.run();
       }
     }
-    // Union of the axes of all studies, in first-seen order.
-    std::vector<std::string> names;
-    std::set<std::string> seen;
-    auto st = db_.prepare("SELECT axis_names FROM study ORDER BY registered_at, name");
-    while (st.step())
-      for (const auto& a : nlohmann::json::parse(st.text(0)))
-        if (seen.insert(a.get<std::string>()).second) names.push_back(a.get<std::string>());
-    db_.exec("DROP VIEW IF EXISTS runs");
-    db_.exec(runs_view_sql(names));
+    rebuild_runs_view();
+  });
+}
+
+void Store::rebuild_runs_view() {
+  // Union of the axes of all studies, in first-seen order.
+  std::vector<std::string> names;
+  std::set<std::string> seen;
+  auto st = db_.prepare("SELECT axis_names FROM study ORDER BY registered_at, name");
+  while (st.step())
+    for (const auto& a : nlohmann::json::parse(st.text(0)))
+      if (seen.insert(a.get<std::string>()).second) names.push_back(a.get<std::string>());
+  db_.exec("DROP VIEW IF EXISTS runs");
+  db_.exec(runs_view_sql(names));
+}
+
+Store::Pruned Store::prune(const std::string& study) {
+  return db_.write([&] {
+    auto running = db_.prepare("SELECT id FROM task WHERE status = 'running' LIMIT 1");
+    if (running.step())
+      throw InputError(db_.path() + ": task " + running.text(0).substr(0, 12) +
+                       " is running: stop its campaign first (a campaign that died is taken over "
+                       "by the next `sinter campaign run`)");
+    running.reset();
+    if (!study.empty()) {
+      auto known = db_.prepare("SELECT count(*) FROM study WHERE name = ?");
+      known.bind(1, study).step();
+      if (known.int64(0) == 0) {
+        std::string names;
+        auto all = db_.prepare("SELECT name FROM study ORDER BY name");
+        while (all.step()) names += (names.empty() ? "" : ", ") + all.text(0);
+        throw InputError(db_.path() + ": no study named '" + study + "' (studies: " +
+                         (names.empty() ? "none" : names) + ")");
+      }
+      known.reset();
+      for (const char* t : {"member", "axis_value", "study"})
+        db_.prepare(fmt::format("DELETE FROM {} WHERE {} = ?", t, std::string(t) == "study" ? "name" : "study"))
+            .bind(1, study)
+            .run();
+    }
+    Pruned out;
+    auto ids = [&](const std::string& sql) {
+      std::vector<std::string> v;
+      auto st = db_.prepare(sql);
+      while (st.step()) v.push_back(st.text(0));
+      return v;
+    };
+    out.runs = ids("SELECT id FROM task WHERE kind = 'run' AND status <> 'done' AND "
+                   "id NOT IN (SELECT run_id FROM member) ORDER BY id");
+    auto del_task = db_.prepare("DELETE FROM task WHERE id = ?");
+    auto del_att = db_.prepare("DELETE FROM attempt WHERE task_id = ?");
+    for (const auto& id : out.runs) del_task.bind(1, id).run(), del_att.bind(1, id).run();
+    out.packings = ids("SELECT id FROM task WHERE kind = 'packing' AND status <> 'done' AND id NOT IN "
+                       "(SELECT packing_id FROM task WHERE kind = 'run') ORDER BY id");
+    for (const auto& id : out.packings) del_task.bind(1, id).run(), del_att.bind(1, id).run();
+    auto kept = db_.prepare("SELECT count(*) FROM task WHERE kind = 'run' AND status = 'done' AND "
+                            "id NOT IN (SELECT run_id FROM member)");
+    kept.step();
+    out.done_runs_kept = static_cast<long>(kept.int64(0));
+    kept.reset();
+    rebuild_runs_view();
+    return out;
   });
 }
 

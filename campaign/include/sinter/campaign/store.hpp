@@ -219,6 +219,17 @@ class Store {
   long foreign_running(const std::string& study, const Owner& me);
   std::optional<std::string> packing_artifact(const std::string& packing_id);
 
+  // Forgets `study` (when not empty: its registration and membership), then deletes the tasks no
+  // study needs any more: runs that belong to no study and are not done (a done run is a result
+  // and is kept), and packings that are not done and needed by no remaining run. Refuses (the db
+  // untouched) when `study` is unknown or a task is running. Returns the deleted task ids.
+  struct Pruned {
+    std::vector<std::string> runs, packings;
+    long done_runs_kept = 0;  // done runs that belong to no study
+  };
+  Pruned prune(const std::string& study);
+  void rebuild_runs_view();
+
   // PRAGMA integrity_check plus: every done run has samples and a summary. Returns problems.
   std::vector<std::string> verify();
 
