@@ -55,8 +55,12 @@ TEST(Resume, EngineKilledAtTenRandomMomentsThenResumed) {
   ASSERT_EQ(ref.exit_code, 0) << ref.err;
   const auto reference = curve_rows(ref_db);
   int kills = 0, rounds = 0, resumes = 0;
-  while (kills < 10) {
-    // A round is one campaign on a fresh db, killed until it completes on its own.
+  // On a loaded machine the first kills may all land before any run's first checkpoint: then
+  // more rounds (up to 6) until a resume from a checkpoint has been seen.
+  while (kills < 10 || (resumes == 0 && rounds < 6)) {
+    // A round is one campaign on a fresh db, killed until it completes on its own (or, once it
+    // reached its kill cap, finished without kills).
+    const int kill_cap = kills < 10 ? 10 : kills + 10;
     const fs::path dir = t.path / ("round" + std::to_string(++rounds));
     fs::create_directories(dir);
     const std::string study = (dir / "kill.json").string(), db = (dir / "kill.db").string();
@@ -79,7 +83,7 @@ TEST(Resume, EngineKilledAtTenRandomMomentsThenResumed) {
       kill(engine, SIGKILL);
       waitpid(engine, &status, 0);
       ++kills;
-      if (kills >= 10) {
+      if (kills >= kill_cap) {
         // Finish this round without further kills.
         auto r = run_sinter(run_args(study, db, {"--quiet"}), dir);
         ASSERT_EQ(r.exit_code, 0) << r.err;
