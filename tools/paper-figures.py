@@ -7,7 +7,7 @@ Reads only the database's documented views (docs/store.md) with Python's sqlite3
 with gnuplot (pngcairo). Writes into OUTDIR:
   fig1b_initial_density_z.png   initial density against initial mean Z, every sample
   fig1c_initial_z_hist.png      histograms of the initial coordination, setups 1 and 2
-  fig2_law.png                  X and Fhat against porosity for Z = 4, 6, 8, 10 (shipped tables)
+  fig2_law.png                  X and the paper's Y against porosity for Z = 4, 6, 8, 10 (shipped tables)
   fig3a_density_setups12.png    density against time, setups 1 and 2 (variable Z)
   fig3b_density_setups34.png    the same, setups 3 and 4
   fig3c_density_setup2_models.png  setup 2: variable-Z against constant-Z = 8
@@ -19,6 +19,7 @@ A figure whose runs are missing from the database is skipped with a message, not
 import argparse
 import csv
 import json
+import math
 import os
 import sqlite3
 import subprocess
@@ -169,11 +170,12 @@ def fig2(sinter, out_png, tmpdir):
     for row in csv.DictReader(r.stdout.splitlines()):
         p = float(row["porosity_bcc"])
         if 0 <= p <= 0.40:
-            by_z.setdefault(float(row["z"]), []).append((p, float(row["X"]), float(row["Fhat"]),
-                                                         int(row["out_of_range"])))
+            # The paper's Y from our Fhat (MODEL.md section 4): Y = Fhat (1 - f)^(2/3) 3^(1/6) / pi^(2/3).
+            y = float(row["Fhat"]) * (1 - p) ** (2 / 3) * 3 ** (1 / 6) / math.pi ** (2 / 3)
+            by_z.setdefault(float(row["z"]), []).append((p, float(row["X"]), y, int(row["out_of_range"])))
     script = 'set multiplot layout 1,2\nset grid\nset xlabel "porosity (bcc relation 1 - pi sqrt(3) / s^3)"\n' \
              'set key left top\n'
-    for col, name, ylabel in ((2, "neck radius", "X = c / R"), (3, "sintering force", "Y = F_a / ({/Symbol g}_s R)")):
+    for col, name, ylabel in ((2, "neck radius", "X = c / R"), (3, "sintering force", "Y = F_a (1-f)^{2/3} 3^{1/6} / ({/Symbol p}^{2/3} {/Symbol g}_s R*)")):
         plots = []
         for k, (z, rows) in enumerate(sorted(by_z.items())):
             path = write_data(tmpdir, f"f2_{z:g}.dat", rows)
