@@ -106,7 +106,7 @@ def density_figure(db, runs, setups, variants, out_png, tmpdir, title, ykey):
         color = COLORS[(setups.index(r["setup"]) * 3 + int(r["z0"]) - 4) % len(COLORS)] \
             if len(variants) == 1 else COLORS[int(r["z0"]) - 4]
         dash = setups.index(r["setup"]) + 1 if len(variants) == 1 else variants.index(r["variant"]) + 1
-        label = f"setup {r['setup']}, {z0_label(r['z0'])}" + ("" if len(variants) == 1 else f", {r['variant']}")
+        label = f"setup {r['setup']}, {z0_label(r['z0'])}" + ("" if len(variants) == 1 else ", " + r["variant"].replace("_", " "))
         plots.append(f'"{path}" using 1:2 with lines lw 2 dt {dash} lc rgb "{color}" title "{label}"')
     axes = ('set xlabel "time (h)"\nset ylabel "relative density"\nset key right bottom\n'
             if ykey == "density" else
