@@ -503,10 +503,9 @@ Store::Pruned Store::prune(const std::string& study) {
                          (names.empty() ? "none" : names) + ")");
       }
       known.reset();
-      for (const char* t : {"member", "axis_value", "study"})
-        db_.prepare(fmt::format("DELETE FROM {} WHERE {} = ?", t, std::string(t) == "study" ? "name" : "study"))
-            .bind(1, study)
-            .run();
+      db_.prepare("DELETE FROM member WHERE study = ?").bind(1, study).run();
+      db_.prepare("DELETE FROM axis_value WHERE study = ?").bind(1, study).run();
+      db_.prepare("DELETE FROM study WHERE name = ?").bind(1, study).run();
     }
     Pruned out;
     auto ids = [&](const std::string& sql) {

@@ -249,7 +249,7 @@ struct Simulation::Impl {
                       "the line through its contact points) " +
                       (params.quasi_static.background_drag > 0
                            ? "that background_drag = " + std::to_string(params.quasi_static.background_drag) +
-                                 " resists too weakly (a block pivot below round-off, 1e-15 of its diagonal)"
+                                 " resists too weakly (a block pivot below half of what the drag guarantees, or below 1e-15)"
                            : std::string("and background_drag = 0")));
     last_solve = solve(sys, qs, params.quasi_static.cg_tolerance, params.quasi_static.cg_max_iterations);
     cg_iterations_total += last_solve.iterations;
