@@ -48,6 +48,15 @@ Study tiny_study(const std::string& name, const std::vector<std::string>& axes, 
   return s;
 }
 
+// Claims the study's packing, records it done, and claims the first run (which needs it).
+std::optional<ClaimedTask> packing_done_then_claim_run(Store& s, const std::string& study, const Owner& me) {
+  auto p = s.claim_next(study, me);
+  AttemptOutcome ok;
+  ok.status = "done";
+  s.finish_attempt(*p, me, ok, nullptr, nullptr, nullptr, "x.sinp");
+  return s.claim_next(study, me);
+}
+
 Owner other_dead_owner() {
   pid_t pid = fork();
   if (pid == 0) _exit(0);
@@ -254,12 +263,10 @@ TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
   Store s(Db::open(t.file("a.db"), OpenMode::read_write));
   s.register_study(tiny_study("alpha", {"Z0"}, 1));
   Owner me = current_owner();
-  auto p = s.claim_next("alpha", me);
+  auto r = packing_done_then_claim_run(s, "alpha", me);
+  ASSERT_TRUE(r);
   AttemptOutcome ok;
   ok.status = "done";
-  s.finish_attempt(*p, me, ok, nullptr, nullptr, nullptr, "x.sinp");
-  auto r = s.claim_next("alpha", me);
-  ASSERT_TRUE(r);
   std::vector<Sample> samples(5);
   for (int k = 0; k < 5; ++k) {
     samples[k].step = k * 10;
@@ -327,11 +334,10 @@ TEST(Store, PruneForgetsAStudyAndDeletesOnlyUnfinishedTasksNoStudyNeeds) {
   auto& db = s.db();
   Owner me = current_owner();
   // alpha: its packing and one run done; beta: one run claimed by an engine that is alive (me).
-  auto p = s.claim_next("alpha", me);
+  auto r = packing_done_then_claim_run(s, "alpha", me);
+  ASSERT_TRUE(r);
   AttemptOutcome ok;
   ok.status = "done";
-  s.finish_attempt(*p, me, ok, nullptr, nullptr, nullptr, "x.sinp");
-  auto r = s.claim_next("alpha", me);
   std::vector<Sample> samples(2);
   samples[1].t_s = 60;
   Summary sum;
