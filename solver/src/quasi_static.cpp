@@ -1,8 +1,11 @@
 #include "sinter/quasi_static.hpp"
 
+#include "law_pass.hpp"
+
 #include <omp.h>
 
 #include <algorithm>
+#include <stdexcept>
 
 #include <Eigen/IterativeLinearSolvers>
 
@@ -90,7 +93,8 @@ void QuasiStaticSystem::assemble(const std::vector<ContactGeometry>& contacts,
 void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contacts,
                                      const std::vector<double>& radius, const std::vector<int>& z,
                                      const ContactLaw& law_in, double drag_rel, int nthreads) {
-  const ContactLaw law = law_in;  // a local copy: its fields cannot alias the rows written below
+  if (law_kernel == LawKernel::avx2 && !detail::cpu_has_avx2())
+    throw std::runtime_error("law kernel avx2: this CPU lacks AVX2 or FMA");
   threads = nthreads;
   n_ = static_cast<int>(radius.size());
   const long nc = static_cast<long>(contacts.size());
@@ -103,7 +107,7 @@ void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contact
   for (int v : z) zmax = std::max(zmax, v);
   zw_.resize(2 * static_cast<std::size_t>(zmax) + 1);
   for (std::size_t k = 0; k < zw_.size(); ++k) {
-    const double zc = law.contact_z_of(static_cast<double>(k), 0.0);
+    const double zc = law_in.contact_z_of(static_cast<double>(k), 0.0);
     zw_[k] = {zc, z_blend_weight(zc)};
   }
   std::vector<long> oor(nthreads, 0);
@@ -113,29 +117,13 @@ void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contact
   {
     const int tid = omp_get_thread_num();
     const auto [c0, c1] = chunk(nc, tid, omp_get_num_threads());
-    long o = 0;
-    double es = 0, kd = 0, kb = 0;
-    const std::array<double, 2>* zw = zw_.data();
-    for (long c = c0; c < c1; ++c) {
-      const ContactGeometry& g = contacts[c];
-      const double ri = radius[g.i], rj = radius[g.j], rij = g.rij;
-      const std::array<double, 2>& zc = zw[z[g.i] + z[g.j]];
-      const ContactCoefficients k = law.evaluate_weighted(ri, rj, rij, zc[0], zc[1]);
-      const double inv = 1 / rij;
-      const double ai = (rij * rij + ri * ri - rj * rj) * 0.5 * inv;
-      rows_[c] = {g.i, g.j, g.d.x() * inv, g.d.y() * inv, g.d.z() * inv, rij, ai, rij - ai,
-                  k.eta_n, k.eta_t};
-      fa_[c] = k.sintering_force_N;
-      neck_[c] = k.neck_ratio;
-      o += k.out_of_range;
-      es += k.eta_n;
-      kd += k.eta_n * rij * rij;  // box row: sum_c len (eta_n len) and sum_c F_a len
-      kb += k.sintering_force_N * rij;
-    }
-    oor[tid] = o;
-    eta_sum[tid] = es;
-    box_diag[tid] = kd;
-    box_rhs[tid] = kb;
+    const detail::LawSums sums =
+        detail::law_pass({contacts.data(), radius.data(), z.data(), zw_.data(), &law_in},
+                         {rows_.data(), fa_.data(), neck_.data()}, c0, c1, law_kernel);
+    oor[tid] = sums.out_of_range;
+    eta_sum[tid] = sums.eta;
+    box_diag[tid] = sums.box_diag;
+    box_rhs[tid] = sums.box_rhs;
   }
   out_of_range = 0;
   double es = 0;

@@ -81,26 +81,31 @@ SurfaceBranch::SurfaceBranch(const std::vector<double>& s, const std::vector<dou
     const double m0 = h_ * d0, m1 = h_ * d1, dy = y1 - y0;
     c[0] = y0, c[1] = m0, c[2] = 3 * dy - 2 * m0 - m1, c[3] = m0 + m1 - 2 * dy;
   };
-  cell_.assign(n_, Cell{});
+  cell_.assign(n_, SurfaceCell{});
   for (int k = 0; k + 1 < n_; ++k) {
     cubic(node[k].X, node[k].dX, node[k + 1].X, node[k + 1].dX, cell_[k].X);
     cubic(node[k].F, node[k].dF, node[k + 1].F, node[k + 1].dF, cell_[k].F);
   }
   cell_[n_ - 1].X[0] = node.back().X;
   cell_[n_ - 1].F[0] = node.back().F;
-  X_lo_ = node.front().X, F_lo_ = node.front().F, dX_lo_ = node.front().dX, dF_lo_ = node.front().dF;
-  X_hi_ = node.back().X, F_hi_ = node.back().F, dX_hi_ = node.back().dX, dF_hi_ = node.back().dF;
+  dX_lo_ = node.front().dX, dF_lo_ = node.front().dF, dX_hi_ = node.back().dX, dF_hi_ = node.back().dF;
 }
 
-SurfacePoint SurfaceBranch::extrapolate(double s) const {
-  if (s < lo_) {
-    // Held below kHoldBelowS: there a straight line would take X (so eta ~ X^4) to zero or below
-    // for large blend weights, and a sphere sinking into a bigger one would move at F_a / drag.
-    const double se = std::max(s, std::min(kHoldBelowS, lo_));
-    return {X_lo_ + dX_lo_ * (se - lo_), F_lo_ + dF_lo_ * (se - lo_), true};
-  }
-  if (s > hi_) return {X_hi_ + dX_hi_ * (s - hi_), F_hi_ + dF_hi_ * (s - hi_), true};
-  return {std::nan(""), std::nan(""), true};  // NaN s: fails every comparison
+BranchView SurfaceBranch::view() const {
+  // Held below kHoldBelowS: there a straight line would take X (so eta ~ X^4) to zero or below
+  // for large blend weights, and a sphere sinking into a bigger one would move at F_a / drag.
+  BranchView v;
+  v.lo = lo_, v.hi = hi_, v.inv_h = inv_h_, v.hold = std::min(kHoldBelowS, lo_);
+  v.dX[0] = dX_lo_, v.dX[1] = dX_hi_, v.dF[0] = dF_lo_, v.dF[1] = dF_hi_;
+  v.cell = cell_.data();
+  return v;
+}
+
+SurfaceViews::SurfaceViews(const SurfaceTable& sc_table, const SurfaceTable& bcc_table) {
+  sc[0] = sc_table.branches[0].view();
+  sc[1] = sc_table.branches.size() > 1 ? sc_table.branches[1].view() : sc[0];
+  s_jump = sc_table.branches.size() > 1 ? sc_table.s_jump : HUGE_VAL;
+  bcc = bcc_table.branches[0].view();
 }
 
 EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {

@@ -23,6 +23,7 @@ struct ContactCoefficients {
 
 struct ContactLaw {
   const EquilibriumSurfaces* tables = nullptr;
+  SurfaceViews views;  // of *tables, flat
   double surface_energy_J_m2 = 1.1;
   double kinetic_factor = 0;  // k_B T / (Omega delta D_b(T)), N s / m^4
   double mu = 0.027;
@@ -64,7 +65,7 @@ struct ContactLaw {
     const double r_star = p * p * d, inv_r_star = m * m * d;
     c.s = size_mapping == SizeMapping::overlap ? 2 - (m - rij) * inv_r_star : rij * inv_r_star;
     c.z = z;
-    const SurfacePoint p6 = tables->sc(c.s), p8 = tables->bcc(c.s);
+    const SurfacePoint p6 = views.sc_at(c.s), p8 = views.bcc.at(c.s);
     c.neck_ratio = p6.X + (p8.X - p6.X) * w;
     const double fhat = p6.Fhat + (p8.Fhat - p6.Fhat) * w;
     c.out_of_range = (w != 1 && p6.out_of_range) || (w != 0 && p8.out_of_range);
@@ -88,6 +89,7 @@ inline ContactLaw ContactLaw::at(const Material& m, const ModelOptions& o,
                                  double mean_z) {
   ContactLaw law;
   law.tables = &t;
+  law.views = SurfaceViews(t.sc, t.bcc);
   law.surface_energy_J_m2 = m.surface_energy_J_m2;
   law.kinetic_factor =
       kBoltzmann * temperature_K / (m.atomic_volume_m3 * grain_boundary_diffusivity(m, temperature_K));

@@ -23,6 +23,9 @@ struct ContactRow {
 
 enum class Preconditioner { block_jacobi, jacobi };
 
+// The law pass's code: AVX2+FMA where the CPU has it (automatic), or the baseline x86-64 one.
+enum class LawKernel { automatic, baseline, avx2 };
+
 class QuasiStaticSystem {
  public:
   // Builds contact rows, the right-hand side and the preconditioner. `z` holds per-particle
@@ -58,6 +61,7 @@ class QuasiStaticSystem {
   double mean_eta_n = 0, drag = 0, drag_box = 0;
   int singular_particle = -1;  // first particle whose preconditioner block is not invertible
   int threads = 1;
+  LawKernel law_kernel = LawKernel::automatic;
 
  private:
   int n_ = 0;

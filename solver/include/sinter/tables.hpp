@@ -10,6 +10,8 @@
 //  - beyond a branch's trusted range the value is extrapolated linearly with the end slope and
 //    the evaluation is flagged out of range (counted by the caller); below s = kHoldBelowS the
 //    value is held at its extrapolation there (an overlap of half R* and more: no neck left).
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -22,34 +24,46 @@ struct SurfacePoint {
   bool out_of_range = false;
 };
 
+struct alignas(64) SurfaceCell {
+  double X[4], F[4];  // cubic coefficients in t = (s - s_k) / h on [s_k, s_k+1]: one cache line
+};
+
+// What a contact loop needs of one branch, flat (a law copies it; no pointer chasing per read).
+struct BranchView {
+  double lo = 0, hi = 0, inv_h = 0, hold = 0;  // trusted range, 1 / grid step, hold point
+  double dX[2] = {}, dF[2] = {};               // end slopes at lo and hi (linear extension)
+  const SurfaceCell* cell = nullptr;
+  // Branch-free (the contact loop vectorises): s is held at `hold`, the cubic is read at s
+  // clamped to [lo, hi], and the end slope carries it on outside (exact: the cubic's value at lo
+  // is the value there). NaN s reads a finite cell and gives NaN values.
+  SurfacePoint at(double s) const {
+    const double se = std::max(hold, s), sc = std::min(hi, std::max(lo, se)), e = se - sc;
+    const double u = (sc - lo) * inv_h;
+    const int k = static_cast<int>(u);  // <= n - 1: the last cell is the constant at hi
+    const double t = u - k, nan = 0 * s;
+    const SurfaceCell& c = cell[k];
+    const int side = se > hi;
+    return {c.X[0] + t * (c.X[1] + t * (c.X[2] + t * c.X[3])) + dX[side] * e + nan,
+            c.F[0] + t * (c.F[1] + t * (c.F[2] + t * c.F[3])) + dF[side] * e + nan,
+            !(s >= lo && s <= hi)};
+  }
+};
+
 class SurfaceBranch {
  public:
   // Knots s (ascending), values X and Fhat at the knots.
   SurfaceBranch(const std::vector<double>& s, const std::vector<double>& X,
                 const std::vector<double>& F, double grid_step = 1e-4);
-  SurfacePoint operator()(double s) const {
-    if (!(s >= lo_ && s <= hi_)) return extrapolate(s);  // NaN too
-    const double u = (s - lo_) * inv_h_;
-    const int k = static_cast<int>(u);  // <= n_ - 1: the last cell is the constant at hi
-    const double t = u - k;
-    const Cell& c = cell_[k];
-    // The cubic Hermite interpolant of cell k in powers of t (Horner).
-    return {c.X[0] + t * (c.X[1] + t * (c.X[2] + t * c.X[3])),
-            c.F[0] + t * (c.F[1] + t * (c.F[2] + t * c.F[3])), false};
-  }
+  SurfacePoint operator()(double s) const { return view().at(s); }
   double lo() const { return lo_; }
   double hi() const { return hi_; }
+  BranchView view() const;
 
  private:
-  struct alignas(64) Cell {
-    double X[4], F[4];  // cubic coefficients in t = (s - s_k) / h on [s_k, s_k+1]: one cache line
-  };
-  SurfacePoint extrapolate(double s) const;
   double lo_ = 0, hi_ = 0, h_ = 0, inv_h_ = 0;
-  double X_lo_ = 0, F_lo_ = 0, X_hi_ = 0, F_hi_ = 0;
   double dX_lo_ = 0, dF_lo_ = 0, dX_hi_ = 0, dF_hi_ = 0;  // end slopes (linear extrapolation)
   int n_ = 0;                                             // grid nodes
-  std::vector<Cell> cell_;                                // n_ - 1 cells and the constant at hi
+  std::vector<SurfaceCell> cell_;                         // n_ - 1 cells and the constant at hi
 };
 
 // One lattice: one or two branches split at s_jump (branch 0 below, branch 1 at and above).
@@ -60,6 +74,16 @@ struct SurfaceTable {
   SurfacePoint operator()(double s) const {
     return (branches.size() > 1 && s >= s_jump) ? branches[1](s) : branches[0](s);
   }
+};
+
+// Both lattices flat, for the contact law: sc as two branches split at s_jump (one branch:
+// both the same, s_jump never reached), bcc as one.
+struct SurfaceViews {
+  BranchView sc[2], bcc;
+  double s_jump = 0;
+  SurfaceViews() = default;
+  SurfaceViews(const SurfaceTable& sc_table, const SurfaceTable& bcc_table);
+  SurfacePoint sc_at(double s) const { return sc[s >= s_jump].at(s); }
 };
 
 struct EquilibriumSurfaces {

@@ -1,0 +1,221 @@
+#include "law_pass.hpp"
+
+#include <immintrin.h>
+
+#include <cstdint>
+#include <cstring>
+
+namespace sinter::detail {
+namespace {
+
+// The row of one contact from its geometry and coefficients (both kernels store the same).
+inline ContactRow make_row(const ContactGeometry& g, double inv, double ai, double eta_n, double eta_t) {
+  return {g.i, g.j, g.d.x() * inv, g.d.y() * inv, g.d.z() * inv, g.rij, ai, g.rij - ai, eta_n, eta_t};
+}
+
+// One contact at a time, the law evaluated as ContactLaw defines it. A thread-private law and
+// restrict pointers: no store to a row can change an input, so the law's constants and the
+// arrays' addresses stay in registers.
+[[gnu::always_inline]] inline LawSums scalar_body(const LawPassIn& in, const LawPassOut& out, long c0,
+                                                  long c1) {
+  const ContactLaw law = *in.law;
+  const ContactGeometry* __restrict geo = in.geo;
+  const double* __restrict rad = in.radius;
+  const int* __restrict zi = in.z;
+  const std::array<double, 2>* __restrict zw = in.zw;
+  ContactRow* __restrict row = out.row;
+  double* __restrict fa = out.fa;
+  double* __restrict neck = out.neck;
+  LawSums s;
+  for (long c = c0; c < c1; ++c) {
+    const ContactGeometry& g = geo[c];
+    const double ri = rad[g.i], rj = rad[g.j], rij = g.rij;
+    const std::array<double, 2>& zc = zw[zi[g.i] + zi[g.j]];
+    const ContactCoefficients k = law.evaluate_weighted(ri, rj, rij, zc[0], zc[1]);
+    const double inv = 1 / rij;
+    const double ai = (rij * rij + ri * ri - rj * rj) * 0.5 * inv;
+    row[c] = make_row(g, inv, ai, k.eta_n, k.eta_t);
+    fa[c] = k.sintering_force_N;
+    neck[c] = k.neck_ratio;
+    s.out_of_range += k.out_of_range;
+    s.eta += k.eta_n;
+    s.box_diag += k.eta_n * rij * rij;  // box row: sum_c len (eta_n len) and sum_c F_a len
+    s.box_rhs += k.sintering_force_N * rij;
+  }
+  return s;
+}
+
+LawSums scalar_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1) {
+  return scalar_body(in, out, c0, c1);
+}
+
+#pragma GCC push_options
+#pragma GCC target("avx2,fma")
+// ---- AVX2 + FMA: four contacts per iteration, the same law (BranchView::at, evaluate_weighted)
+// written in lanes. Round-off differs from the baseline (FMA, sums in four lanes), nothing else.
+
+struct Lanes {  // one BranchView broadcast, or two blended by a mask
+  __m256d lo, hi, inv_h, hold, dX0, dX1, dF0, dF1;
+  __m256i cell;  // address of cell 0, per lane
+};
+
+inline Lanes broadcast(const BranchView& v) {
+  return {_mm256_set1_pd(v.lo),    _mm256_set1_pd(v.hi),    _mm256_set1_pd(v.inv_h),
+          _mm256_set1_pd(v.hold),  _mm256_set1_pd(v.dX[0]), _mm256_set1_pd(v.dX[1]),
+          _mm256_set1_pd(v.dF[0]), _mm256_set1_pd(v.dF[1]),
+          _mm256_set1_epi64x(static_cast<long long>(reinterpret_cast<std::uintptr_t>(v.cell)))};
+}
+
+inline Lanes select(const Lanes& a, const Lanes& b, __m256d use_b) {
+  auto bl = [use_b](__m256d x, __m256d y) { return _mm256_blendv_pd(x, y, use_b); };
+  return {bl(a.lo, b.lo),     bl(a.hi, b.hi),     bl(a.inv_h, b.inv_h), bl(a.hold, b.hold),
+          bl(a.dX0, b.dX0),   bl(a.dX1, b.dX1),   bl(a.dF0, b.dF0),     bl(a.dF1, b.dF1),
+          _mm256_castpd_si256(bl(_mm256_castsi256_pd(a.cell), _mm256_castsi256_pd(b.cell)))};
+}
+
+// 4x4 transpose: lane k of a, b, c, d into one vector (the 4 doubles of row k).
+inline void transpose(__m256d a, __m256d b, __m256d c, __m256d d, __m256d r[4]) {
+  const __m256d t0 = _mm256_unpacklo_pd(a, b), t1 = _mm256_unpackhi_pd(a, b);
+  const __m256d t2 = _mm256_unpacklo_pd(c, d), t3 = _mm256_unpackhi_pd(c, d);
+  r[0] = _mm256_permute2f128_pd(t0, t2, 0x20), r[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+  r[2] = _mm256_permute2f128_pd(t0, t2, 0x31), r[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+
+struct LanePoint {
+  __m256d X, F, in_range;
+};
+
+// BranchView::at in lanes.
+inline LanePoint read(const Lanes& v, __m256d s) {
+  const __m256d se = _mm256_max_pd(s, v.hold);  // NaN s: hold (the second operand)
+  const __m256d sc = _mm256_min_pd(_mm256_max_pd(se, v.lo), v.hi);
+  const __m256d e = _mm256_sub_pd(se, sc);
+  const __m256d u = _mm256_mul_pd(_mm256_sub_pd(sc, v.lo), v.inv_h);
+  const __m128i k = _mm256_cvttpd_epi32(u);
+  const __m256d t = _mm256_sub_pd(u, _mm256_cvtepi32_pd(k));
+  const __m256i addr = _mm256_add_epi64(v.cell, _mm256_slli_epi64(_mm256_cvtepi32_epi64(k), 6));
+  // Each lane's cell is one aligned cache line, X[0..3] then F[0..3]: two loads per lane and a
+  // transpose (gathers cost ~3x more on the machines measured).
+  alignas(32) std::uint64_t a[4];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(a), addr);
+  __m256d cx[4], cf[4];
+  for (int l = 0; l < 4; ++l) {
+    const double* cell = reinterpret_cast<const double*>(a[l]);
+    cx[l] = _mm256_load_pd(cell), cf[l] = _mm256_load_pd(cell + 4);
+  }
+  __m256d xq[4], fq[4];
+  transpose(cx[0], cx[1], cx[2], cx[3], xq);
+  transpose(cf[0], cf[1], cf[2], cf[3], fq);
+  const __m256d x0 = xq[0], x1 = xq[1], x2 = xq[2], x3 = xq[3];
+  const __m256d f0 = fq[0], f1 = fq[1], f2 = fq[2], f3 = fq[3];
+  const __m256d above = _mm256_cmp_pd(se, v.hi, _CMP_GT_OQ);
+  const __m256d nan = _mm256_mul_pd(_mm256_setzero_pd(), s);
+  __m256d X = _mm256_fmadd_pd(_mm256_fmadd_pd(_mm256_fmadd_pd(x3, t, x2), t, x1), t, x0);
+  __m256d F = _mm256_fmadd_pd(_mm256_fmadd_pd(_mm256_fmadd_pd(f3, t, f2), t, f1), t, f0);
+  X = _mm256_add_pd(_mm256_fmadd_pd(_mm256_blendv_pd(v.dX0, v.dX1, above), e, X), nan);
+  F = _mm256_add_pd(_mm256_fmadd_pd(_mm256_blendv_pd(v.dF0, v.dF1, above), e, F), nan);
+  const __m256d in = _mm256_and_pd(_mm256_cmp_pd(s, v.lo, _CMP_GE_OQ), _mm256_cmp_pd(s, v.hi, _CMP_LE_OQ));
+  return {X, F, in};
+}
+
+inline double hsum(__m256d v) {
+  alignas(32) double x[4];
+  _mm256_store_pd(x, v);
+  return (x[0] + x[1]) + (x[2] + x[3]);
+}
+
+static_assert(sizeof(ContactGeometry) == 5 * sizeof(double), "lanes read i, j, d, rij by stride 40");
+static_assert(sizeof(ContactRow) == 9 * sizeof(double), "lanes write rows by stride 72");
+
+LawSums avx2_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1) {
+  const ContactLaw& law = *in.law;
+  const SurfaceViews& views = law.views;
+  const Lanes sc0 = broadcast(views.sc[0]), sc1 = broadcast(views.sc[1]), bcc = broadcast(views.bcc);
+  const __m256d s_jump = _mm256_set1_pd(views.s_jump), one = _mm256_set1_pd(1), two = _mm256_set1_pd(2),
+                half = _mm256_set1_pd(0.5), zero = _mm256_setzero_pd();
+  const double k8s = kPi * law.kinetic_factor / 8;
+  const __m256d k8 = _mm256_set1_pd(k8s), muk8 = _mm256_set1_pd(law.mu * k8s), mu = _mm256_set1_pd(law.mu),
+                gamma = _mm256_set1_pd(law.surface_energy_J_m2);
+  const bool overlap = law.size_mapping == SizeMapping::overlap;
+  const bool martin = law.tangential_law == TangentialLaw::martin;
+  const double* gd = reinterpret_cast<const double*>(in.geo);
+  LawSums sums;
+  __m256d es = zero, kd = zero, kb = zero;
+  long c = c0;
+  for (; c + 4 <= c1; c += 4) {
+    // Per lane (d, rij) is one unaligned 32-byte load; indices and the few per-particle reads
+    // are scalar loads.
+    __m256d g[4];
+    int i[4], j[4];
+    for (int l = 0; l < 4; ++l) {
+      const ContactGeometry& q = in.geo[c + l];
+      g[l] = _mm256_loadu_pd(gd + 5 * (c + l) + 1);
+      i[l] = q.i, j[l] = q.j;
+    }
+    __m256d gq[4];
+    transpose(g[0], g[1], g[2], g[3], gq);
+    const __m256d dx = gq[0], dy = gq[1], dz = gq[2], rij = gq[3];
+    const double* rad = in.radius;
+    const int* z = in.z;
+    const __m256d ri = _mm256_setr_pd(rad[i[0]], rad[i[1]], rad[i[2]], rad[i[3]]);
+    const __m256d rj = _mm256_setr_pd(rad[j[0]], rad[j[1]], rad[j[2]], rad[j[3]]);
+    const __m256d w = _mm256_setr_pd(in.zw[z[i[0]] + z[j[0]]][1], in.zw[z[i[1]] + z[j[1]]][1],
+                                     in.zw[z[i[2]] + z[j[2]]][1], in.zw[z[i[3]] + z[j[3]]][1]);
+    // R*, 1/R* and s as in evaluate_weighted.
+    const __m256d p = _mm256_mul_pd(_mm256_mul_pd(two, ri), rj), m = _mm256_add_pd(ri, rj);
+    const __m256d d = _mm256_div_pd(one, _mm256_mul_pd(p, m));
+    const __m256d rs = _mm256_mul_pd(_mm256_mul_pd(p, p), d), irs = _mm256_mul_pd(_mm256_mul_pd(m, m), d);
+    const __m256d s = overlap ? _mm256_fnmadd_pd(_mm256_sub_pd(m, rij), irs, two) : _mm256_mul_pd(rij, irs);
+    const LanePoint p6 = read(select(sc0, sc1, _mm256_cmp_pd(s, s_jump, _CMP_GE_OQ)), s);
+    const LanePoint p8 = read(bcc, s);
+    const __m256d X = _mm256_fmadd_pd(_mm256_sub_pd(p8.X, p6.X), w, p6.X);
+    const __m256d F = _mm256_fmadd_pd(_mm256_sub_pd(p8.F, p6.F), w, p6.F);
+    const __m256d oor = _mm256_or_pd(_mm256_andnot_pd(p6.in_range, _mm256_cmp_pd(w, one, _CMP_NEQ_UQ)),
+                                     _mm256_andnot_pd(p8.in_range, _mm256_cmp_pd(w, zero, _CMP_NEQ_UQ)));
+    sums.out_of_range += __builtin_popcount(_mm256_movemask_pd(oor));
+    const __m256d cn = _mm256_mul_pd(X, rs), c2 = _mm256_mul_pd(cn, cn);
+    const __m256d eta_n = _mm256_mul_pd(_mm256_mul_pd(c2, c2), k8);
+    const __m256d eta_t = martin ? _mm256_mul_pd(_mm256_mul_pd(c2, _mm256_mul_pd(rs, rs)), muk8) : _mm256_mul_pd(mu, eta_n);
+    const __m256d fa = _mm256_mul_pd(_mm256_mul_pd(gamma, rs), F);
+    // The row: unit normal, a_i = (r^2 + r_i^2 - r_j^2) / 2r, a_j = r - a_i.
+    const __m256d inv = _mm256_div_pd(one, rij);
+    const __m256d ai = _mm256_mul_pd(
+        _mm256_mul_pd(_mm256_fnmadd_pd(rj, rj, _mm256_fmadd_pd(ri, ri, _mm256_mul_pd(rij, rij))), half), inv);
+    __m256d r1[4], r2[4];
+    transpose(_mm256_mul_pd(dx, inv), _mm256_mul_pd(dy, inv), _mm256_mul_pd(dz, inv), rij, r1);
+    transpose(ai, _mm256_sub_pd(rij, ai), eta_n, eta_t, r2);
+    for (int l = 0; l < 4; ++l) {
+      ContactRow& r = out.row[c + l];
+      std::memcpy(&r.i, &in.geo[c + l].i, 2 * sizeof(int));
+      _mm256_storeu_pd(&r.nx, r1[l]);
+      _mm256_storeu_pd(&r.ai, r2[l]);
+    }
+    _mm256_storeu_pd(out.fa + c, fa);
+    _mm256_storeu_pd(out.neck + c, X);
+    es = _mm256_add_pd(es, eta_n);
+    kd = _mm256_fmadd_pd(_mm256_mul_pd(eta_n, rij), rij, kd);
+    kb = _mm256_fmadd_pd(fa, rij, kb);
+  }
+  const LawSums rest = scalar_body(in, out, c, c1);
+  sums.out_of_range += rest.out_of_range;
+  sums.eta = hsum(es) + rest.eta;
+  sums.box_diag = hsum(kd) + rest.box_diag;
+  sums.box_rhs = hsum(kb) + rest.box_rhs;
+  return sums;
+}
+
+#pragma GCC pop_options
+
+}  // namespace
+
+bool cpu_has_avx2() {
+  static const bool yes = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return yes;
+}
+
+LawSums law_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1, LawKernel kernel) {
+  const bool avx2 = cpu_has_avx2() && kernel != LawKernel::baseline;
+  return avx2 ? avx2_pass(in, out, c0, c1) : scalar_pass(in, out, c0, c1);
+}
+
+}  // namespace sinter::detail
