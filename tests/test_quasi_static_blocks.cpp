@@ -318,3 +318,34 @@ TEST(LawPass, Avx2KernelEqualsBaselineToRoundOff) {
       EXPECT_TRUE(std::isnan(a.mean_eta_n) && std::isnan(b.mean_eta_n));  // the sums see the NaN
     }
 }
+
+TEST(Incidence, CountsFromZOrFromTheRowsGiveTheSameSystem) {
+  // The incidence ranges come from z when it counts each particle's contacts; counts with the
+  // right sum but the wrong split (or a negative one) must fall back to counting the rows. With
+  // a fixed contact Z the law ignores z, so all three systems must agree bit for bit.
+  const Configuration c = test::contact_packing(120, 75e-9, 0.3, 0.3, 9);
+  const auto contacts = brute_force_contacts(c.position_m, c.radius_m, c.box_m, 1.008);
+  const std::vector<int> z = reference::coordination(contacts, c.size());
+  int a = 0, b = 1;
+  while (z[a] == z[b]) ++b;
+  std::vector<int> swapped = z, negative = z;
+  std::swap(swapped[a], swapped[b]);
+  negative[a] += z[b] + 1, negative[b] = -1;
+  ModelOptions o;
+  o.contact_z = ContactZ::fixed;
+  const ContactLaw law = ContactLaw::at(Material{}, o, shipped_equilibrium_surfaces(), 1500, 6);
+  const double V = std::pow(c.box_m, 3);
+  QuasiStaticSystem right, wrong, neg;
+  right.assemble(contacts, c.radius_m, z, law, V, 0, 1e-9, Preconditioner::block_jacobi, 1);
+  wrong.assemble(contacts, c.radius_m, swapped, law, V, 0, 1e-9, Preconditioner::block_jacobi, 1);
+  neg.assemble(contacts, c.radius_m, negative, law, V, 0, 1e-9, Preconditioner::block_jacobi, 1);
+  const Eigen::VectorXd q = Eigen::VectorXd::Random(right.dofs());
+  Eigen::VectorXd y0(right.dofs()), y1(right.dofs()), y2(right.dofs());
+  right.apply(q.data(), y0.data());
+  wrong.apply(q.data(), y1.data());
+  neg.apply(q.data(), y2.data());
+  EXPECT_EQ(y0, y1);  // exact: the same incidence, the same order
+  EXPECT_EQ(y0, y2);
+  EXPECT_EQ(right.rhs(), wrong.rhs());
+  EXPECT_EQ(right.rhs(), neg.rhs());
+}

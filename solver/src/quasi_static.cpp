@@ -101,6 +101,12 @@ void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contact
   rows_.resize(nc);
   fa_.resize(nc);
   neck_.resize(nc);
+  // Incidence ranges from z if it counts the contacts (sum 2 nc, checked again while filling).
+  inc_start_.resize(n_ + 1);
+  inc_start_[0] = 0;
+  int zmin = 0;
+  for (int i = 0; i < n_; ++i) inc_start_[i + 1] = inc_start_[i] + z[i], zmin = std::min(zmin, z[i]);
+  z_counts_ = zmin >= 0 && inc_start_[n_] == 2 * nc;
   // Z and its blend weight by z_i + z_j: Z is a half-integer (pair_mean) or one value per step,
   // so a table of the few values replaces the quartic per contact (same numbers bit for bit).
   int zmax = 0;
@@ -134,30 +140,50 @@ void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contact
   drag = drag_rel * mean_eta_n;
 }
 
+bool QuasiStaticSystem::fill_incidence_rhs() {
+  const long nc = static_cast<long>(rows_.size());
+  const ContactRow* __restrict row = rows_.data();
+  const double* __restrict fa = fa_.data();
+  const int* __restrict end = inc_start_.data() + 1;
+  int* __restrict fill = fill_.data();
+  int* __restrict inc = inc_.data();
+  double* __restrict b = b_.data();
+  for (long c = 0; c < nc; ++c) {
+    const ContactRow& r = row[c];
+    const int ki = fill[r.i]++, kj = fill[r.j]++;
+    if (ki >= end[r.i] || kj >= end[r.j]) return false;  // counts were not the contacts
+    inc[ki] = static_cast<int>(c);
+    inc[kj] = static_cast<int>(c) | (1 << 31);
+    const double f = fa[c], fx = f * r.nx, fy = f * r.ny, fz = f * r.nz;
+    double* bi = b + 6 * static_cast<long>(r.i);
+    double* bj = b + 6 * static_cast<long>(r.j);
+    bi[0] += fx, bi[1] += fy, bi[2] += fz;  // -(-F_a n) on i
+    bj[0] -= fx, bj[1] -= fy, bj[2] -= fz;  // -(+F_a n) on j
+  }
+  return true;
+}
+
 void QuasiStaticSystem::assemble_incidence_rhs(const std::vector<double>& radius, double volume_m3,
                                                double pressure_Pa, double drag_rel) {
   const long nc = static_cast<long>(rows_.size());
   // Incidence lists by a serial counting sort (fixes the gather order: contact order), and the
   // rhs b_u = -sum F_a (+-n) scattered in the same order (what a per-particle gather would sum).
-  inc_start_.assign(n_ + 1, 0);
-  for (const ContactRow& r : rows_) ++inc_start_[r.i + 1], ++inc_start_[r.j + 1];
-  for (int i = 0; i < n_; ++i) inc_start_[i + 1] += inc_start_[i];
-  inc_.resize(2 * nc);
+  // The counts are z when it counts each particle's contacts (the law pass checked its sum);
+  // a fill that would overrun a particle's range falls back to counting the rows.
   b_.setZero(dofs());
-  {
+  inc_.resize(2 * nc);
+  bool filled = false;
+  if (z_counts_) {
     fill_.assign(inc_start_.begin(), inc_start_.end() - 1);
-    int* fill = fill_.data();
-    double* b = b_.data();
-    for (long c = 0; c < nc; ++c) {
-      const ContactRow& r = rows_[c];
-      inc_[fill[r.i]++] = static_cast<int>(c);
-      inc_[fill[r.j]++] = static_cast<int>(c) | (1 << 31);
-      const double f = fa_[c];
-      double* bi = b + 6 * static_cast<long>(r.i);
-      double* bj = b + 6 * static_cast<long>(r.j);
-      bi[0] += f * r.nx, bi[1] += f * r.ny, bi[2] += f * r.nz;  // -(-F_a n) on i
-      bj[0] -= f * r.nx, bj[1] -= f * r.ny, bj[2] -= f * r.nz;  // -(+F_a n) on j
-    }
+    filled = fill_incidence_rhs();
+    if (!filled) b_.setZero(dofs());
+  }
+  if (!filled) {
+    inc_start_.assign(n_ + 1, 0);
+    for (const ContactRow& r : rows_) ++inc_start_[r.i + 1], ++inc_start_[r.j + 1];
+    for (int i = 0; i < n_; ++i) inc_start_[i + 1] += inc_start_[i];
+    fill_.assign(inc_start_.begin(), inc_start_.end() - 1);
+    fill_incidence_rhs();
   }
   r2_.resize(n_);
   for (int i = 0; i < n_; ++i) r2_[i] = radius[i] * radius[i];

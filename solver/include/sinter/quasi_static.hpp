@@ -73,7 +73,9 @@ class QuasiStaticSystem {
   double pinv_box_ = 0;
   double box_diag_ = 0, box_rhs_ = 0;
   std::vector<std::array<double, 2>> zw_;  // (Z, blend weight) by z_i + z_j
-  std::vector<int> fill_;                  // scratch of the incidence build    // sum_c eta_n len^2, sum_c F_a len (from the law pass)
+  std::vector<int> fill_;                  // scratch of the incidence build
+  bool z_counts_ = false;                  // inc_start_ set from z by the law pass
+  bool fill_incidence_rhs();               // false (and b_ partial) if the counts were wrong
   Eigen::VectorXd b_;
   mutable std::vector<double> w_, e_part_;  // scratch of apply(): per-contact D v_rel
 };
