@@ -262,13 +262,15 @@ TEST(LawPass, ZWeightTableEqualsEvaluate) {
   }
 }
 
-TEST(LawPass, Avx2KernelEqualsBaselineToRoundOff) {
-  // The AVX2 kernel is the same law in four lanes (FMA, lane-wise sums): every output within
+TEST(LawPass, VectorKernelsEqualBaselineToRoundOff) {
+  // The AVX2 and AVX-512 kernels are the same law in 4 and 8 lanes (FMA, lane-wise sums): every output within
   // 1e-13 relative of the baseline kernel, the out-of-range count exact, NaN geometry NaN. The
   // contacts sweep s over every piece of the tables: held (s < 1.5), linear below, the sc
-  // closed- and open-pore branches and their jump, the splines, linear above; 4k + 3 of them so
+  // closed- and open-pore branches and their jump, the splines, linear above; 8k + 3 of them so
   // the scalar remainder runs too; both size mappings and both tangential laws.
   if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma")) GTEST_SKIP() << "no AVX2";
+  std::vector<LawKernel> kernels = {LawKernel::avx2};
+  if (__builtin_cpu_supports("avx512f")) kernels.push_back(LawKernel::avx512);
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(0, 1);
   const int n = 400;
@@ -284,39 +286,41 @@ TEST(LawPass, Avx2KernelEqualsBaselineToRoundOff) {
   }
   contacts[5].rij = contacts[5].d.x() = std::nan("");  // NaN geometry stays NaN in both
   for (SizeMapping sm : {SizeMapping::overlap, SizeMapping::paper_literal})
-    for (TangentialLaw tl : {TangentialLaw::martin, TangentialLaw::scaled_normal}) {
-      ModelOptions o;
-      o.size_mapping = sm;
-      o.tangential_law = tl;
-      const ContactLaw law = ContactLaw::at(Material{}, o, shipped_equilibrium_surfaces(), 1500, 6);
-      QuasiStaticSystem a, b;
-      a.law_kernel = LawKernel::baseline;
-      b.law_kernel = LawKernel::avx2;
-      a.assemble_law(contacts, radius, z, law, 1e-9, 1);
-      b.assemble_law(contacts, radius, z, law, 1e-9, 1);
-      EXPECT_EQ(a.out_of_range, b.out_of_range);
-      EXPECT_GT(a.out_of_range, 100);  // the sweep does leave the trusted range
-      auto near = [](double x, double y, const char* what, std::size_t k) {
-        if (std::isnan(x) || std::isnan(y)) {
-          EXPECT_TRUE(std::isnan(x) && std::isnan(y)) << what << " contact " << k;
-          return;
+    for (TangentialLaw tl : {TangentialLaw::martin, TangentialLaw::scaled_normal})
+      for (LawKernel kernel : kernels) {
+        SCOPED_TRACE(kernel == LawKernel::avx2 ? "avx2" : "avx512");
+        ModelOptions o;
+        o.size_mapping = sm;
+        o.tangential_law = tl;
+        const ContactLaw law = ContactLaw::at(Material{}, o, shipped_equilibrium_surfaces(), 1500, 6);
+        QuasiStaticSystem a, b;
+        a.law_kernel = LawKernel::baseline;
+        b.law_kernel = kernel;
+        a.assemble_law(contacts, radius, z, law, 1e-9, 1);
+        b.assemble_law(contacts, radius, z, law, 1e-9, 1);
+        EXPECT_EQ(a.out_of_range, b.out_of_range);
+        EXPECT_GT(a.out_of_range, 100);  // the sweep does leave the trusted range
+        auto near = [](double x, double y, const char* what, std::size_t k) {
+          if (std::isnan(x) || std::isnan(y)) {
+            EXPECT_TRUE(std::isnan(x) && std::isnan(y)) << what << " contact " << k;
+            return;
+          }
+          EXPECT_NEAR(x, y, 1e-13 * std::abs(x)) << what << " contact " << k;  // round-off
+        };
+        for (std::size_t k = 0; k < contacts.size(); ++k) {
+          const ContactRow &ra = a.rows()[k], &rb = b.rows()[k];
+          EXPECT_EQ(ra.i, rb.i);
+          EXPECT_EQ(ra.j, rb.j);
+          for (auto [x, y, what] : {std::tuple{ra.nx, rb.nx, "nx"}, {ra.ny, rb.ny, "ny"}, {ra.nz, rb.nz, "nz"},
+                                    {ra.len, rb.len, "len"}, {ra.ai, rb.ai, "ai"}, {ra.aj, rb.aj, "aj"},
+                                    {ra.eta_n, rb.eta_n, "eta_n"}, {ra.eta_t, rb.eta_t, "eta_t"},
+                                    {a.sintering_force()[k], b.sintering_force()[k], "F_a"},
+                                    {a.neck_ratio()[k], b.neck_ratio()[k], "c/R*"}})
+            near(x, y, what, k);
         }
-        EXPECT_NEAR(x, y, 1e-13 * std::abs(x)) << what << " contact " << k;  // round-off
-      };
-      for (std::size_t k = 0; k < contacts.size(); ++k) {
-        const ContactRow &ra = a.rows()[k], &rb = b.rows()[k];
-        EXPECT_EQ(ra.i, rb.i);
-        EXPECT_EQ(ra.j, rb.j);
-        for (auto [x, y, what] : {std::tuple{ra.nx, rb.nx, "nx"}, {ra.ny, rb.ny, "ny"}, {ra.nz, rb.nz, "nz"},
-                                  {ra.len, rb.len, "len"}, {ra.ai, rb.ai, "ai"}, {ra.aj, rb.aj, "aj"},
-                                  {ra.eta_n, rb.eta_n, "eta_n"}, {ra.eta_t, rb.eta_t, "eta_t"},
-                                  {a.sintering_force()[k], b.sintering_force()[k], "F_a"},
-                                  {a.neck_ratio()[k], b.neck_ratio()[k], "c/R*"}})
-          near(x, y, what, k);
+        EXPECT_TRUE(std::isnan(b.rows()[5].eta_n));
+        EXPECT_TRUE(std::isnan(a.mean_eta_n) && std::isnan(b.mean_eta_n));  // the sums see the NaN
       }
-      EXPECT_TRUE(std::isnan(b.rows()[5].eta_n));
-      EXPECT_TRUE(std::isnan(a.mean_eta_n) && std::isnan(b.mean_eta_n));  // the sums see the NaN
-    }
 }
 
 TEST(Incidence, CountsFromZOrFromTheRowsGiveTheSameSystem) {

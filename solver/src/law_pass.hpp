@@ -26,10 +26,11 @@ struct LawPassOut {
   double* neck;
 };
 
-bool cpu_has_avx2();  // and FMA
+bool cpu_has_avx2();    // and FMA
+bool cpu_has_avx512();  // AVX-512F, AVX2 and FMA
 
-// Contacts [c0, c1) with the given kernel (automatic: AVX2 where the CPU has it; the caller
-// refuses LawKernel::avx2 on a CPU without).
+// Contacts [c0, c1) with the given kernel (automatic: the widest the CPU has; the caller
+// refuses a kernel the CPU lacks).
 LawSums law_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1, LawKernel kernel);
 
 }  // namespace sinter::detail

@@ -93,8 +93,9 @@ void QuasiStaticSystem::assemble(const std::vector<ContactGeometry>& contacts,
 void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contacts,
                                      const std::vector<double>& radius, const std::vector<int>& z,
                                      const ContactLaw& law_in, double drag_rel, int nthreads) {
-  if (law_kernel == LawKernel::avx2 && !detail::cpu_has_avx2())
-    throw std::runtime_error("law kernel avx2: this CPU lacks AVX2 or FMA");
+  if ((law_kernel == LawKernel::avx2 && !detail::cpu_has_avx2()) ||
+      (law_kernel == LawKernel::avx512 && !detail::cpu_has_avx512()))
+    throw std::runtime_error("law kernel: this CPU lacks the instructions of the kernel asked for");
   threads = nthreads;
   n_ = static_cast<int>(radius.size());
   const long nc = static_cast<long>(contacts.size());

@@ -23,8 +23,8 @@ struct ContactRow {
 
 enum class Preconditioner { block_jacobi, jacobi };
 
-// The law pass's code: AVX2+FMA where the CPU has it (automatic), or the baseline x86-64 one.
-enum class LawKernel { automatic, baseline, avx2 };
+// The law pass's code: automatic takes the widest the CPU has (AVX-512, AVX2+FMA, baseline x86-64).
+enum class LawKernel { automatic, baseline, avx2, avx512 };
 
 class QuasiStaticSystem {
  public:
