@@ -49,27 +49,6 @@ LawSums scalar_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1
   return scalar_body(in, out, c0, c1);
 }
 
-// The law's per-step constants as the vector kernels use them.
-struct LawScalars {
-  double k8, muk8, mu, gamma, s_jump;
-  bool overlap, martin;
-};
-
-LawScalars law_scalars(const ContactLaw& law) {
-  const double k8 = kPi * law.kinetic_factor / 8;
-  return {k8, law.mu * k8, law.mu, law.surface_energy_J_m2, law.views.s_jump,
-          law.size_mapping == SizeMapping::overlap, law.tangential_law == TangentialLaw::martin};
-}
-
-// Lane sums (already reduced) plus the scalar remainder's.
-LawSums add_rest(LawSums sums, double eta, double box_diag, double box_rhs, const LawSums& rest) {
-  sums.out_of_range += rest.out_of_range;
-  sums.eta = eta + rest.eta;
-  sums.box_diag = box_diag + rest.box_diag;
-  sums.box_rhs = box_rhs + rest.box_rhs;
-  return sums;
-}
-
 #pragma GCC push_options
 #pragma GCC target("avx2,fma")
 // ---- AVX2 + FMA: four contacts per iteration, the same law (BranchView::at, evaluate_weighted)
@@ -149,13 +128,16 @@ static_assert(sizeof(ContactGeometry) == 5 * sizeof(double), "lanes read i, j, d
 static_assert(sizeof(ContactRow) == 9 * sizeof(double), "lanes write rows by stride 72");
 
 LawSums avx2_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1) {
-  const SurfaceViews& views = in.law->views;
+  const ContactLaw& law = *in.law;
+  const SurfaceViews& views = law.views;
   const Lanes sc0 = broadcast(views.sc[0]), sc1 = broadcast(views.sc[1]), bcc = broadcast(views.bcc);
-  const LawScalars L = law_scalars(*in.law);
-  const bool overlap = L.overlap, martin = L.martin;
-  const __m256d s_jump = _mm256_set1_pd(L.s_jump), k8 = _mm256_set1_pd(L.k8), muk8 = _mm256_set1_pd(L.muk8),
-                mu = _mm256_set1_pd(L.mu), gamma = _mm256_set1_pd(L.gamma), one = _mm256_set1_pd(1),
-                two = _mm256_set1_pd(2), half = _mm256_set1_pd(0.5), zero = _mm256_setzero_pd();
+  const __m256d s_jump = _mm256_set1_pd(views.s_jump), one = _mm256_set1_pd(1), two = _mm256_set1_pd(2),
+                half = _mm256_set1_pd(0.5), zero = _mm256_setzero_pd();
+  const double k8s = kPi * law.kinetic_factor / 8;
+  const __m256d k8 = _mm256_set1_pd(k8s), muk8 = _mm256_set1_pd(law.mu * k8s), mu = _mm256_set1_pd(law.mu),
+                gamma = _mm256_set1_pd(law.surface_energy_J_m2);
+  const bool overlap = law.size_mapping == SizeMapping::overlap;
+  const bool martin = law.tangential_law == TangentialLaw::martin;
   const double* gd = reinterpret_cast<const double*>(in.geo);
   LawSums sums;
   __m256d es = zero, kd = zero, kb = zero;
@@ -214,7 +196,12 @@ LawSums avx2_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1) 
     kd = _mm256_fmadd_pd(_mm256_mul_pd(eta_n, rij), rij, kd);
     kb = _mm256_fmadd_pd(fa, rij, kb);
   }
-  return add_rest(sums, hsum(es), hsum(kd), hsum(kb), scalar_body(in, out, c, c1));
+  const LawSums rest = scalar_body(in, out, c, c1);
+  sums.out_of_range += rest.out_of_range;
+  sums.eta = hsum(es) + rest.eta;
+  sums.box_diag = hsum(kd) + rest.box_diag;
+  sums.box_rhs = hsum(kb) + rest.box_rhs;
+  return sums;
 }
 
 #pragma GCC pop_options
@@ -292,13 +279,16 @@ inline LanePoint8 read8(const Lanes8& v, __m512d s) {
 }
 
 LawSums avx512_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1) {
-  const SurfaceViews& views = in.law->views;
+  const ContactLaw& law = *in.law;
+  const SurfaceViews& views = law.views;
   const Lanes8 sc0 = broadcast8(views.sc[0]), sc1 = broadcast8(views.sc[1]), bcc = broadcast8(views.bcc);
-  const LawScalars L = law_scalars(*in.law);
-  const bool overlap = L.overlap, martin = L.martin;
-  const __m512d s_jump = _mm512_set1_pd(L.s_jump), k8 = _mm512_set1_pd(L.k8), muk8 = _mm512_set1_pd(L.muk8),
-                mu = _mm512_set1_pd(L.mu), gamma = _mm512_set1_pd(L.gamma), one = _mm512_set1_pd(1),
-                two = _mm512_set1_pd(2), half = _mm512_set1_pd(0.5), zero = _mm512_setzero_pd();
+  const __m512d s_jump = _mm512_set1_pd(views.s_jump), one = _mm512_set1_pd(1), two = _mm512_set1_pd(2),
+                half = _mm512_set1_pd(0.5), zero = _mm512_setzero_pd();
+  const double k8s = kPi * law.kinetic_factor / 8;
+  const __m512d k8 = _mm512_set1_pd(k8s), muk8 = _mm512_set1_pd(law.mu * k8s), mu = _mm512_set1_pd(law.mu),
+                gamma = _mm512_set1_pd(law.surface_energy_J_m2);
+  const bool overlap = law.size_mapping == SizeMapping::overlap;
+  const bool martin = law.tangential_law == TangentialLaw::martin;
   const double* gd = reinterpret_cast<const double*>(in.geo);
   LawSums sums;
   __m512d es = zero, kd = zero, kb = zero;
@@ -363,7 +353,12 @@ LawSums avx512_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1
     _mm512_store_pd(x, v);
     return ((x[0] + x[1]) + (x[2] + x[3])) + ((x[4] + x[5]) + (x[6] + x[7]));
   };
-  return add_rest(sums, hsum8(es), hsum8(kd), hsum8(kb), scalar_body(in, out, c, c1));
+  const LawSums rest = scalar_body(in, out, c, c1);
+  sums.out_of_range += rest.out_of_range;
+  sums.eta = hsum8(es) + rest.eta;
+  sums.box_diag = hsum8(kd) + rest.box_diag;
+  sums.box_rhs = hsum8(kb) + rest.box_rhs;
+  return sums;
 }
 
 #pragma GCC pop_options
