@@ -100,6 +100,29 @@ void BM_AssembleLegacy(benchmark::State& st) {
   st.counters["singular"] = ps.singular_particle;
 }
 
+// Args: cells, Z, kernel (0 baseline x86-64, 1 AVX2+FMA, 2 AVX-512), kind. The law pass (stage
+// 1, one thread) with each of its kernels, for the before/after of the vector kernels in one run.
+void BM_LawKernel(benchmark::State& st) {
+  const Fixture& fx = fixture(st.range(0), st.range(1), 0, st.range(3));
+  const LawKernel kernels[] = {LawKernel::baseline, LawKernel::avx2, LawKernel::avx512};
+  const bool has = st.range(2) == 0 || (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+                                        (st.range(2) == 1 || __builtin_cpu_supports("avx512f")));
+  if (!has) {
+    st.SkipWithError("this CPU lacks the kernel's instructions");
+    return;
+  }
+  QuasiStaticSystem sys;
+  sys.law_kernel = kernels[st.range(2)];
+  const double drag = SimulationParams{}.quasi_static.background_drag;
+  for (auto _ : st) {
+    sys.assemble_law(fx.contacts.list, fx.config.radius_m, fx.contacts.z, fx.law, drag, 1);
+    benchmark::DoNotOptimize(sys.rows().data());
+    benchmark::ClobberMemory();
+  }
+  label(st, fx);
+  st.counters["s_per_contact"] = benchmark::Counter(fx.contacts.list.size(), kPerItem);
+}
+
 // Args: cells, Z, threads, order, stage, kind. One stage of QuasiStaticSystem::assemble on an
 // assembled system: 1 law pass (rows, F_a, c/R*), 2 incidence lists + rhs, 3 block-Jacobi
 // preconditioner (block sums + 6x6 inverses). 1 + 2 is the law+assembly loop of a matrix-free
@@ -365,6 +388,10 @@ BENCHMARK(BM_Stage)->Apply(StageArgsCpu)->ArgNames({"cells", "Z", "thr", "shuf",
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Stage)->Apply(StageArgsWall)->ArgNames({"cells", "Z", "thr", "shuf", "stage", "gen"})
     ->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LawKernel)
+    ->ArgsProduct({{14, 23}, {6, 10}, {0, 1, 2}, {0}})
+    ->Args({23, 6, 0, 1})->Args({23, 6, 1, 1})->Args({23, 6, 2, 1})
+    ->ArgNames({"cells", "Z", "kernel", "gen"})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Apply)->Apply(OpArgsCpu)->ArgNames(kOpNames)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Apply)->Apply(OpArgsWall)->ArgNames(kOpNames)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Solve)->Apply(SolveArgs)->ArgNames({"Z", "jac", "warm", "before", "gen"})

@@ -61,7 +61,7 @@ inline void legacy_assemble(LegacySystem& S, const std::vector<ContactGeometry>&
       const ContactCoefficients k = law.evaluate(ri, rj, rij, z[g.i], z[g.j]);
       const double inv = 1 / rij;
       const double ai = (rij * rij + ri * ri - rj * rj) * 0.5 * inv;
-      S.rows[c] = {g.i, g.j, g.d.x() * inv, g.d.y() * inv, g.d.z() * inv, rij, ai, rij - ai, k.eta_n, k.eta_t};
+      S.rows[c] = {g.i, g.j, g.d.x() * inv, g.d.y() * inv, g.d.z() * inv, ai, rij - ai, k.eta_n, k.eta_t};
       S.fa[c] = k.sintering_force_N;
       S.neck[c] = k.neck_ratio;
       o += k.out_of_range;
@@ -136,8 +136,8 @@ inline void legacy_assemble(LegacySystem& S, const std::vector<ContactGeometry>&
     const auto [c0, c1] = legacy_chunk(nc, tid, omp_get_num_threads());
     double kd = 0, kb = 0;
     for (long c = c0; c < c1; ++c) {
-      kd += S.rows[c].eta_n * S.rows[c].len * S.rows[c].len;
-      kb += S.fa[c] * S.rows[c].len;
+      kd += S.rows[c].eta_n * S.rows[c].len() * S.rows[c].len();
+      kb += S.fa[c] * S.rows[c].len();
     }
     box_diag[tid] = kd;
     box_rhs[tid] = kb;

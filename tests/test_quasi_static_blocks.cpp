@@ -312,7 +312,7 @@ TEST(LawPass, VectorKernelsEqualBaselineToRoundOff) {
           EXPECT_EQ(ra.i, rb.i);
           EXPECT_EQ(ra.j, rb.j);
           for (auto [x, y, what] : {std::tuple{ra.nx, rb.nx, "nx"}, {ra.ny, rb.ny, "ny"}, {ra.nz, rb.nz, "nz"},
-                                    {ra.len, rb.len, "len"}, {ra.ai, rb.ai, "ai"}, {ra.aj, rb.aj, "aj"},
+                                    {ra.len(), rb.len(), "len"}, {ra.ai, rb.ai, "ai"}, {ra.aj, rb.aj, "aj"},
                                     {ra.eta_n, rb.eta_n, "eta_n"}, {ra.eta_t, rb.eta_t, "eta_t"},
                                     {a.sintering_force()[k], b.sintering_force()[k], "F_a"},
                                     {a.neck_ratio()[k], b.neck_ratio()[k], "c/R*"}})

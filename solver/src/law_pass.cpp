@@ -10,7 +10,7 @@ namespace {
 
 // The row of one contact from its geometry and coefficients (both kernels store the same).
 inline ContactRow make_row(const ContactGeometry& g, double inv, double ai, double eta_n, double eta_t) {
-  return {g.i, g.j, g.d.x() * inv, g.d.y() * inv, g.d.z() * inv, g.rij, ai, g.rij - ai, eta_n, eta_t};
+  return {g.i, g.j, g.d.x() * inv, g.d.y() * inv, g.d.z() * inv, ai, g.rij - ai, eta_n, eta_t};
 }
 
 // One contact at a time, the law evaluated as ContactLaw defines it. A thread-private law and
@@ -125,7 +125,7 @@ inline double hsum(__m256d v) {
 }
 
 static_assert(sizeof(ContactGeometry) == 5 * sizeof(double), "lanes read i, j, d, rij by stride 40");
-static_assert(sizeof(ContactRow) == 9 * sizeof(double), "lanes write rows by stride 72");
+static_assert(sizeof(ContactRow) == 8 * sizeof(double), "lanes write rows by stride 64");
 
 LawSums avx2_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1) {
   const ContactLaw& law = *in.law;
@@ -182,13 +182,14 @@ LawSums avx2_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1) 
     const __m256d ai = _mm256_mul_pd(
         _mm256_mul_pd(_mm256_fnmadd_pd(rj, rj, _mm256_fmadd_pd(ri, ri, _mm256_mul_pd(rij, rij))), half), inv);
     __m256d r1[4], r2[4];
-    transpose(_mm256_mul_pd(dx, inv), _mm256_mul_pd(dy, inv), _mm256_mul_pd(dz, inv), rij, r1);
-    transpose(ai, _mm256_sub_pd(rij, ai), eta_n, eta_t, r2);
-    for (int l = 0; l < 4; ++l) {
+    transpose(_mm256_mul_pd(dx, inv), _mm256_mul_pd(dy, inv), _mm256_mul_pd(dz, inv), ai, r1);
+    transpose(_mm256_sub_pd(rij, ai), eta_n, eta_t, zero, r2);
+    for (int l = 0; l < 4; ++l) {  // (nx, ny, nz, ai), then (aj, eta_n, eta_t): the row's last 24 bytes
       ContactRow& r = out.row[c + l];
       std::memcpy(&r.i, &in.geo[c + l].i, 2 * sizeof(int));
       _mm256_storeu_pd(&r.nx, r1[l]);
-      _mm256_storeu_pd(&r.ai, r2[l]);
+      _mm_storeu_pd(&r.aj, _mm256_castpd256_pd128(r2[l]));
+      _mm_store_sd(&r.eta_t, _mm256_extractf128_pd(r2[l], 1));
     }
     _mm256_storeu_pd(out.fa + c, fa);
     _mm256_storeu_pd(out.neck + c, X);
@@ -328,19 +329,23 @@ LawSums avx512_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1
     const __m512d inv = _mm512_div_pd(one, rij);
     const __m512d ai = _mm512_mul_pd(
         _mm512_mul_pd(_mm512_fnmadd_pd(rj, rj, _mm512_fmadd_pd(ri, ri, _mm512_mul_pd(rij, rij))), half), inv);
-    const __m512d q1[4] = {_mm512_mul_pd(dx, inv), _mm512_mul_pd(dy, inv), _mm512_mul_pd(dz, inv), rij};
-    const __m512d q2[4] = {ai, _mm512_sub_pd(rij, ai), eta_n, eta_t};
+    const __m512d q1[4] = {_mm512_mul_pd(dx, inv), _mm512_mul_pd(dy, inv), _mm512_mul_pd(dz, inv), ai};
+    const __m512d q2[4] = {_mm512_sub_pd(rij, ai), eta_n, eta_t, zero};
     __m512d r1[4], r2[4];
     transpose8(q1, r1);
     transpose8(q2, r2);
-    for (int l = 0; l < 4; ++l) {
+    for (int l = 0; l < 4; ++l) {  // (nx, ny, nz, ai), then (aj, eta_n, eta_t): the row's last 24 bytes
       ContactRow &ra = out.row[c + l], &rb = out.row[c + l + 4];
       std::memcpy(&ra.i, &in.geo[c + l].i, 2 * sizeof(int));
       std::memcpy(&rb.i, &in.geo[c + l + 4].i, 2 * sizeof(int));
-      _mm256_storeu_pd(&ra.nx, _mm512_castpd512_pd256(r1[l]));
-      _mm256_storeu_pd(&rb.nx, _mm512_extractf64x4_pd(r1[l], 1));
-      _mm256_storeu_pd(&ra.ai, _mm512_castpd512_pd256(r2[l]));
-      _mm256_storeu_pd(&rb.ai, _mm512_extractf64x4_pd(r2[l], 1));
+      const __m256d a1 = _mm512_castpd512_pd256(r1[l]), b1 = _mm512_extractf64x4_pd(r1[l], 1);
+      const __m256d a2 = _mm512_castpd512_pd256(r2[l]), b2 = _mm512_extractf64x4_pd(r2[l], 1);
+      _mm256_storeu_pd(&ra.nx, a1);
+      _mm256_storeu_pd(&rb.nx, b1);
+      _mm_storeu_pd(&ra.aj, _mm256_castpd256_pd128(a2));
+      _mm_store_sd(&ra.eta_t, _mm256_extractf128_pd(a2, 1));
+      _mm_storeu_pd(&rb.aj, _mm256_castpd256_pd128(b2));
+      _mm_store_sd(&rb.eta_t, _mm256_extractf128_pd(b2, 1));
     }
     _mm512_storeu_pd(out.fa + c, fa);
     _mm512_storeu_pd(out.neck + c, X);

@@ -285,15 +285,15 @@ void QuasiStaticSystem::apply(const double* q, double* y) const {
       // v = edot len n + (u_j - u_i) - (a_i w_i + a_j w_j) x n
       const double ox = r.ai * qi[3] + r.aj * qj[3], oy = r.ai * qi[4] + r.aj * qj[4],
                    oz = r.ai * qi[5] + r.aj * qj[5];
-      const double vx = edot * r.len * r.nx + qj[0] - qi[0] - (oy * r.nz - oz * r.ny);
-      const double vy = edot * r.len * r.ny + qj[1] - qi[1] - (oz * r.nx - ox * r.nz);
-      const double vz = edot * r.len * r.nz + qj[2] - qi[2] - (ox * r.ny - oy * r.nx);
+      const double vx = edot * r.len() * r.nx + qj[0] - qi[0] - (oy * r.nz - oz * r.ny);
+      const double vy = edot * r.len() * r.ny + qj[1] - qi[1] - (oz * r.nx - ox * r.nz);
+      const double vz = edot * r.len() * r.nz + qj[2] - qi[2] - (ox * r.ny - oy * r.nx);
       const double vn = vx * r.nx + vy * r.ny + vz * r.nz;
       const double dn = (r.eta_n - r.eta_t) * vn;
       w[3 * c] = r.eta_t * vx + dn * r.nx;
       w[3 * c + 1] = r.eta_t * vy + dn * r.ny;
       w[3 * c + 2] = r.eta_t * vz + dn * r.nz;
-      e += r.len * r.eta_n * vn;
+      e += r.len() * r.eta_n * vn;
     }
     e_part_[tid] = e;
 #pragma omp barrier
@@ -346,7 +346,7 @@ Vec3 QuasiStaticSystem::relative_velocity(std::size_t c, const double* q) const 
   const double* qj = q + 6 * r.j;
   const Vec3 ui(qi[0], qi[1], qi[2]), wi(qi[3], qi[4], qi[5]);
   const Vec3 uj(qj[0], qj[1], qj[2]), wj(qj[3], qj[4], qj[5]);
-  return q[dofs() - 1] * r.len * n + (uj - ui) - (r.ai * wi + r.aj * wj).cross(n);
+  return q[dofs() - 1] * r.len() * n + (uj - ui) - (r.ai * wi + r.aj * wj).cross(n);
 }
 
 void QuasiStaticSystem::particle_forces(const double* q, std::vector<Vec3>& force,

@@ -461,7 +461,7 @@ struct Simulation::Impl {
         ta[row.j] += tr;
         tc[row.i] += 2 * row.ai * row.ai * row.eta_t;
         tc[row.j] += 2 * row.aj * row.aj * row.eta_t;
-        kbox += row.eta_n * row.len * row.len;
+        kbox += row.eta_n * row.len() * row.len();
       }
       for (int i = 0; i < n; ++i) {
         m.segment<3>(6 * i).setConstant(o.mass_scale * dt * (ta[i] + 3 * sys.drag));

@@ -13,12 +13,14 @@
 
 namespace sinter {
 
-struct ContactRow {
+// One contact's row of K: 64 bytes, one cache line (the law pass writes it, each CG iteration
+// reads it).
+struct alignas(64) ContactRow {
   int i, j;
   double nx, ny, nz;   // unit normal from i to j
-  double len;          // centre distance r_ij (branch-vector length)
   double ai, aj;       // centre-to-contact-plane distances
   double eta_n, eta_t;
+  double len() const { return ai + aj; }  // centre distance r_ij (branch-vector length)
 };
 
 enum class Preconditioner { block_jacobi, jacobi };
