@@ -149,36 +149,18 @@ bool QuasiStaticSystem::fill_incidence_rhs() {
   int* __restrict fill = fill_.data();
   int* __restrict inc = inc_.data();
   double* __restrict b = b_.data();
-  // Contacts come in runs of one i (the neighbour list's order): i's next slot and its three rhs
-  // sums stay in registers over a run (no store-to-load chain through memory). Nothing else
-  // touches them during the run (j != i), so the sums are added in the scatter's order.
-  int cur = -1, kcur = 0;
-  double sx = 0, sy = 0, sz = 0;
-  auto flush = [&] {
-    if (cur < 0) return;
-    fill[cur] = kcur;
-    double* bi = b + 6 * static_cast<long>(cur);
-    bi[0] = sx, bi[1] = sy, bi[2] = sz;
-  };
   for (long c = 0; c < nc; ++c) {
     const ContactRow& r = row[c];
-    if (r.i != cur) {
-      flush();
-      cur = r.i, kcur = fill[cur];
-      const double* bi = b + 6 * static_cast<long>(cur);
-      sx = bi[0], sy = bi[1], sz = bi[2];
-    }
-    const int kj = fill[r.j];
-    if (kcur >= end[r.i] || kj >= end[r.j]) return false;  // counts were not the contacts
-    fill[r.j] = kj + 1;
-    inc[kcur++] = static_cast<int>(c);
+    const int ki = fill[r.i]++, kj = fill[r.j]++;
+    if (ki >= end[r.i] || kj >= end[r.j]) return false;  // counts were not the contacts
+    inc[ki] = static_cast<int>(c);
     inc[kj] = static_cast<int>(c) | (1 << 31);
     const double f = fa[c], fx = f * r.nx, fy = f * r.ny, fz = f * r.nz;
-    sx += fx, sy += fy, sz += fz;  // -(-F_a n) on i
+    double* bi = b + 6 * static_cast<long>(r.i);
     double* bj = b + 6 * static_cast<long>(r.j);
+    bi[0] += fx, bi[1] += fy, bi[2] += fz;  // -(-F_a n) on i
     bj[0] -= fx, bj[1] -= fy, bj[2] -= fz;  // -(+F_a n) on j
   }
-  flush();
   return true;
 }
 
