@@ -11,7 +11,6 @@
 //    the evaluation is flagged out of range (counted by the caller); below s = kHoldBelowS the
 //    value is held at its extrapolation there (an overlap of half R* and more: no neck left).
 #include <algorithm>
-#include <cmath>
 #include <string>
 #include <vector>
 
