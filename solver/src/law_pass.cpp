@@ -8,7 +8,8 @@
 namespace sinter::detail {
 namespace {
 
-// The row of one contact from its geometry and coefficients (both kernels store the same).
+// The row of one contact from its geometry and coefficients (the vector kernels store the same
+// fields lane by lane).
 inline ContactRow make_row(const ContactGeometry& g, double inv, double ai, double eta_n, double eta_t) {
   return {g.i, g.j, g.d.x() * inv, g.d.y() * inv, g.d.z() * inv, ai, g.rij - ai, eta_n, eta_t};
 }
