@@ -210,6 +210,9 @@ LawSums avx2_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1) 
 
 #pragma GCC push_options
 #pragma GCC target("avx512f,avx2,fma")
+#pragma GCC diagnostic push
+// GCC 12 flags the deliberately undefined upper half in _mm512_castpd256_pd512 (a false positive).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 // ---- AVX-512: the AVX2 kernel at eight lanes. 32 registers (no spills) and half the
 // instructions per contact; on cores that split 512-bit operations in two the arithmetic costs
 // the same, the front end and the out-of-order window do not.
@@ -367,6 +370,7 @@ LawSums avx512_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1
   return sums;
 }
 
+#pragma GCC diagnostic pop
 #pragma GCC pop_options
 
 }  // namespace
