@@ -28,7 +28,7 @@ if(SINTER_NATIVE)
 endif()
 
 # Model version: part of every run's identity (campaign/). Bump when the physics changes results.
-set(SINTER_MODEL_VERSION "2")
+set(SINTER_MODEL_VERSION "3")
 # Where the shipped data tables live at run time (build tree first, then the install prefix).
 set(SINTER_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/solver/data")
 

@@ -55,9 +55,11 @@ void run_simulate(const SimulateOptions& o) {
   if (!o.checkpoint.empty()) sim.save_checkpoint(o.checkpoint);
   const Summary sum = sim.summary();
   std::fprintf(stderr, "stopped: %s; %ld steps; final density %.4f, Z %.3f, t %.1f s; "
-                       "out-of-table fraction %.3g\n",
+                       "out-of-table fraction %.3g; %ld solves, %ld CG iterations, %ld rejected steps, "
+                       "%ld factorisations\n",
                sum.stop_reason.c_str(), sum.steps, sum.final_density, sum.final_mean_z,
-               sum.final_time_s, sum.out_of_range_fraction);
+               sum.final_time_s, sum.out_of_range_fraction, sum.solves, sum.cg_iterations_total,
+               sum.rejected_steps, sum.factorizations);
   if (sum.failure != Failure::none)
     throw std::runtime_error("run failed (" + to_string(sum.failure) + "): " + sum.failure_message);
 }

@@ -4,3 +4,6 @@ foreach(src ${BENCH_SOURCES})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE sinter_solver benchmark::benchmark)
 endforeach()
+# One-off probe of the preconditioners on a packing file (not a Google Benchmark).
+add_executable(precond_probe precond_probe.cpp)
+target_link_libraries(precond_probe PRIVATE sinter_solver)

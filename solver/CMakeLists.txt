@@ -2,6 +2,12 @@
 file(GLOB SOLVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(sinter_solver STATIC ${SOLVER_SOURCES})
 target_include_directories(sinter_solver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(sinter_solver PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE OpenSSL::Crypto)
+# CHOLMOD (SuiteSparse, Debian's libsuitesparse-dev): the sparse Cholesky preconditioner.
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
+target_include_directories(sinter_solver PUBLIC ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(sinter_solver PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
+  ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} PRIVATE OpenSSL::Crypto)
 target_compile_definitions(sinter_solver PUBLIC
   SINTER_DATA_DIR="${SINTER_DATA_DIR}" SINTER_MODEL_VERSION="${SINTER_MODEL_VERSION}")

@@ -28,6 +28,7 @@ SimulationParams isothermal(double T) {
 SimulationParams instantaneous_balance(SimulationParams p) {
   p.stop.steps = 1;
   p.quasi_static.integrator = Integrator::euler;
+  p.quasi_static.step_control = StepControl::strain;
   p.quasi_static.background_drag = 1e-9;
   p.quasi_static.cg_tolerance = 1e-8;
   return p;
@@ -84,6 +85,7 @@ TEST(Doublet, ConstantForceClosedForm) {
   SimulationParams p = isothermal(T);
   p.model.table_path = path;
   p.quasi_static.integrator = Integrator::heun;
+  p.quasi_static.step_control = StepControl::strain;  // fine fixed-strain steps: many checks
   p.quasi_static.max_step_strain = 2e-4;
   const double kin = kBoltzmann * T / (p.material.atomic_volume_m3 * grain_boundary_diffusivity(p.material, T));
   const double rate = 24 * p.material.surface_energy_J_m2 * fhat / (kPi * R * kin);
@@ -148,6 +150,7 @@ TEST(TemperatureInvariance, RampedRunEqualsIsothermalRunInEquivalentTime) {
   SimulationParams ramp;
   ramp.stop.density = 0.76;
   ramp.quasi_static.integrator = Integrator::heun;
+  ramp.quasi_static.step_control = StepControl::strain;
   ramp.quasi_static.max_step_strain = 5e-4;
   const double T_ref = 1350 + 273.15;
   SimulationParams iso = ramp;

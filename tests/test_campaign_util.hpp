@@ -50,7 +50,7 @@ inline std::string tiny_study_json(const std::string& name, int replicates = 1,
   "base": {
     "temperature": {"start_C": 1150, "segments": [{"ramp_K_per_min": 25, "to_C": 1350}, {"hold_s": 0}]},
     "scheme": "quasi_static",
-    "quasi_static": {"integrator": "euler", "max_step_strain": )" << step_strain << R"(},
+    "quasi_static": {"integrator": "euler", "step_control": "strain", "max_step_strain": )" << step_strain << R"(},
     "stop": {"density": )" << stop_density << R"(, "time_s": 3600, "steps": 5000}}})";
   return s.str();
 }

@@ -19,6 +19,8 @@ Configuration jittered_sc(unsigned seed) { return test::jittered_sc_lattice(6, 7
 
 SimulationParams params() {
   SimulationParams p;
+  p.quasi_static.step_control = StepControl::strain;  // 120 short steps
+  p.quasi_static.max_dT_per_step_K = 2;
   p.threads = 2;
   p.stop.density = 0.0;
   p.stop.steps = 120;
@@ -44,23 +46,49 @@ void expect_same_state(const Simulation& a, const Simulation& b) {
 
 }  // namespace
 
-TEST(Checkpoint, ContinuationIsBitwiseIdentical) {
-  const std::string path = ::testing::TempDir() + "/run.ckpt";
+// Error control takes steps ~10x longer than the strain step of params(): 40 of them reach
+// density ~0.84 (120 would run far past the tables), with the checkpoint at step 20.
+SimulationParams error_control_params() {
+  SimulationParams p = params();
+  p.quasi_static.step_control = StepControl::error;
+  p.stop.steps = 40;
+  return p;
+}
+
+void check_bitwise_continuation(const SimulationParams& p, const std::string& path, int checkpoint_step) {
   const Configuration c = jittered_sc(1);
-  Simulation straight(c, params());
+  Simulation straight(c, p);
   straight.run({});
   ASSERT_EQ(straight.summary().stop_reason, "steps");
   ASSERT_GE(straight.neighbor_rebuilds(), 3);  // the state crosses rebuilds and sorts
 
-  Simulation first(c, params());
-  for (int k = 0; k < 55; ++k) first.step();
+  Simulation first(c, p);
+  for (int k = 0; k < checkpoint_step; ++k) first.step();
   first.save_checkpoint(path);
-  Simulation resumed = Simulation::restore(path, params());
+  Simulation resumed = Simulation::restore(path, p);
   resumed.run({});
   expect_same_state(straight, resumed);
+  EXPECT_EQ(straight.summary().cg_iterations_total, resumed.summary().cg_iterations_total);
+  EXPECT_EQ(straight.summary().factorizations, resumed.summary().factorizations);
   // The interrupted object itself continues identically too (saving has no side effects).
   first.run({});
   expect_same_state(straight, first);
+}
+
+TEST(Checkpoint, ContinuationIsBitwiseIdentical) {
+  check_bitwise_continuation(params(), ::testing::TempDir() + "/run.ckpt", 55);
+}
+
+TEST(Checkpoint, ContinuationWithErrorControlIsBitwiseIdentical) {
+  check_bitwise_continuation(error_control_params(), ::testing::TempDir() + "/run_error.ckpt", 20);
+}
+
+// The Cholesky preconditioner's factor is not saved: the restored run makes it again from the
+// state it was made at, so the CG iterates (and everything after) are the same bit for bit.
+TEST(Checkpoint, ContinuationWithCholeskyIsBitwiseIdentical) {
+  SimulationParams p = error_control_params();
+  p.quasi_static.preconditioner = Preconditioner::cholesky;
+  check_bitwise_continuation(p, ::testing::TempDir() + "/run_cholesky.ckpt", 20);
 }
 
 TEST(Checkpoint, CorruptTruncatedAndMismatchedAreRefused) {

@@ -20,6 +20,7 @@ struct LatticeCase {
   bool bcc;
   int z;
   double stop_density;
+  StepControl control;
 };
 
 class LatticeSintering : public ::testing::TestWithParam<LatticeCase> {};
@@ -31,7 +32,8 @@ TEST_P(LatticeSintering, FollowsOneContactOde) {
   SimulationParams p;
   p.stop.density = lc.stop_density;
   p.quasi_static.integrator = Integrator::heun;
-  p.quasi_static.max_step_strain = 1e-3;
+  p.quasi_static.step_control = lc.control;
+  p.quasi_static.max_step_strain = 1e-3;  // the strain case's step
   p.output.every_density = 0.01;
   Simulation sim(c, p);
   while (sim.step()) {
@@ -69,8 +71,10 @@ TEST_P(LatticeSintering, FollowsOneContactOde) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Lattices, LatticeSintering,
-                         ::testing::Values(LatticeCase{"sc", false, 6, 0.78},
-                                           LatticeCase{"bcc", true, 8, 0.88}),
+                         ::testing::Values(LatticeCase{"sc", false, 6, 0.78, StepControl::strain},
+                                           LatticeCase{"bcc", true, 8, 0.88, StepControl::strain},
+                                           LatticeCase{"sc_error_control", false, 6, 0.78, StepControl::error},
+                                           LatticeCase{"bcc_error_control", true, 8, 0.88, StepControl::error}),
                          [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <random>
 
+#include "sinter/cholesky_preconditioner.hpp"
 #include "sinter/neighbor_list.hpp"
 #include "sinter/quasi_static.hpp"
 #include "sinter/reference.hpp"
@@ -82,6 +83,27 @@ TEST_P(ReferenceAssembly, MatrixFreeEqualsDense) {
     EXPECT_LE((f[i] - drag_force).norm(), 1e-8 * fmax) << "particle " << i;
   }
   EXPECT_LE(total.norm(), 1e-10 * fmax);
+
+  // The sparse particle block (the Cholesky preconditioner's matrix) is the dense reference's
+  // top-left 6N x 6N block: relative 1e-13 of its norm (summation order).
+  Eigen::SparseMatrix<double> Kp;
+  sys.particle_block(Kp);
+  const Eigen::Index n6 = sys.dofs() - 1;
+  const Eigen::SparseMatrix<double> Kfull = Kp.selfadjointView<Eigen::Lower>();
+  const Eigen::MatrixXd Kd = Eigen::MatrixXd(Kfull);
+  EXPECT_LE((Kd - ref.K.topLeftCorner(n6, n6)).norm(), 1e-13 * ref.K.topLeftCorner(n6, n6).norm());
+
+  // CG with the Cholesky preconditioner: the same solution as the dense solve (relative 1e-8
+  // at tolerance 1e-12, as above), in a handful of iterations (exact on the particle block, the
+  // box unknown's coupling is rank two: at most ~4 iterations in exact arithmetic).
+  CholeskyPreconditioner chol;
+  ASSERT_TRUE(chol.factorize(sys));
+  Eigen::VectorXd qc = Eigen::VectorXd::Zero(sys.dofs());
+  const SolveReport rc = solve(sys, qc, 1e-12, 5000, &chol);
+  ASSERT_TRUE(rc.converged) << rc.residual;
+  EXPECT_LE(rc.iterations, 8);
+  EXPECT_LT(rc.iterations, rep.iterations);
+  EXPECT_LE((qc - q_ref).norm(), 1e-8 * q_ref.norm());
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -128,6 +128,7 @@ TEST(Stability, ZeroTangentialViscosityBelowZ6IsSingular) {
 
 TEST(Stability, VeryLargeQuasiStaticStepsStayFiniteButLoseAccuracy) {
   SimulationParams p = isothermal();
+  p.quasi_static.step_control = StepControl::strain;
   p.quasi_static.max_step_strain = 1e-3;
   const Summary fine = run(packing(), p);
   ASSERT_EQ(fine.failure, Failure::none);

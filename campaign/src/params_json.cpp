@@ -31,6 +31,10 @@ const std::initializer_list<std::pair<const char*, TangentialLaw>> kTangentialLa
     {"martin", TangentialLaw::martin}, {"scaled_normal", TangentialLaw::scaled_normal}};
 const std::initializer_list<std::pair<const char*, Integrator>> kIntegrators{
     {"euler", Integrator::euler}, {"heun", Integrator::heun}};
+const std::initializer_list<std::pair<const char*, StepControl>> kStepControl{
+    {"error", StepControl::error}, {"strain", StepControl::strain}};
+const std::initializer_list<std::pair<const char*, Preconditioner>> kPreconditioners{
+    {"block_jacobi", Preconditioner::block_jacobi}, {"cholesky", Preconditioner::cholesky}};
 const std::initializer_list<std::pair<const char*, MassScaling>> kMassScaling{
     {"adaptive", MassScaling::adaptive}, {"density", MassScaling::density}};
 const std::initializer_list<std::pair<const char*, SizeDistribution>> kDistributions{
@@ -141,8 +145,11 @@ void read_temperature(ObjectReader& r, TemperatureProgramSpec& t) {
 }
 
 void read_quasi_static(ObjectReader& r, QuasiStaticOptions& q) {
+  r.enumeration("step_control", q.step_control, kStepControl);
+  r.number("error_tolerance", q.error_tolerance, detail::kPositive);
+  r.enumeration("preconditioner", q.preconditioner, kPreconditioners);
   r.number("max_step_strain", q.max_step_strain, kStrain);
-  r.number("max_dT_per_step_K", q.max_dT_per_step_K, detail::kPositive);
+  r.number("max_dT_per_step_K", q.max_dT_per_step_K, detail::kNonNegative);
   r.number("cg_tolerance", q.cg_tolerance, detail::kUnit);
   r.integer("cg_max_iterations", q.cg_max_iterations, 1, 100000000);
   r.number("background_drag", q.background_drag, detail::kNonNegative);
@@ -272,7 +279,10 @@ json to_json(const SimulationParams& p) {
       {"temperature", temperature_json(p.temperature)},
       {"scheme", p.scheme},
       {"quasi_static",
-       {{"max_step_strain", q.max_step_strain},
+       {{"step_control", enum_name(q.step_control, kStepControl)},
+        {"error_tolerance", q.error_tolerance},
+        {"preconditioner", enum_name(q.preconditioner, kPreconditioners)},
+        {"max_step_strain", q.max_step_strain},
         {"max_dT_per_step_K", q.max_dT_per_step_K},
         {"cg_tolerance", q.cg_tolerance},
         {"cg_max_iterations", q.cg_max_iterations},

@@ -143,6 +143,19 @@ CREATE VIEW studies AS
          (SELECT count(*) FROM member m WHERE m.study = study.name) AS runs
   FROM study;
 )sql",
+      // 2: the solver's counters of issue 11 (solves, rejected steps, factorisations).
+      R"sql(
+ALTER TABLE run_summary ADD COLUMN solves INTEGER;
+ALTER TABLE run_summary ADD COLUMN rejected_steps INTEGER;
+ALTER TABLE run_summary ADD COLUMN factorizations INTEGER;
+DROP VIEW summaries;
+CREATE VIEW summaries AS
+  SELECT s.run_id, t.status, s.time_to_070_s, s.time_to_075_s, s.time_to_080_s, s.time_to_085_s,
+         s.final_density, s.final_mean_z, s.final_time_s, s.steps, s.failure_class,
+         s.failure_message, s.stop_reason, s.out_of_range_fraction, s.law_evaluations,
+         s.cg_iterations_total, s.neighbor_rebuilds, s.solves, s.rejected_steps, s.factorizations
+  FROM run_summary s JOIN task t ON t.id = s.run_id;
+)sql",
   };
   return m;
 }
@@ -700,7 +713,7 @@ void Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
     }
     if (summary) {
       const auto& m = *summary;
-      db_.prepare("INSERT OR REPLACE INTO run_summary VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)")
+      db_.prepare("INSERT OR REPLACE INTO run_summary VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)")
           .bind(1, t.id).bind(2, m.time_to_density_s[0]).bind(3, m.time_to_density_s[1])
           .bind(4, m.time_to_density_s[2]).bind(5, m.time_to_density_s[3])
           .bind(6, m.final_density).bind(7, m.final_mean_z).bind(8, m.final_time_s)
@@ -709,7 +722,8 @@ void Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
                                                : to_string(m.failure))
           .bind(11, m.failure_message.empty() ? std::optional<std::string>() : m.failure_message)
           .bind(12, m.stop_reason).bind(13, m.out_of_range_fraction).bind(14, m.law_evaluations)
-          .bind(15, m.cg_iterations_total).bind(16, m.neighbor_rebuilds).run();
+          .bind(15, m.cg_iterations_total).bind(16, m.neighbor_rebuilds).bind(17, m.solves)
+          .bind(18, m.rejected_steps).bind(19, m.factorizations).run();
     }
     if (prov) {
       const auto& p = *prov;

@@ -133,7 +133,10 @@ nlohmann::json to_json(const Summary& s) {
           {"out_of_range_fraction", d(s.out_of_range_fraction)},
           {"law_evaluations", s.law_evaluations},
           {"cg_iterations_total", s.cg_iterations_total},
-          {"neighbor_rebuilds", s.neighbor_rebuilds}};
+          {"neighbor_rebuilds", s.neighbor_rebuilds},
+          {"solves", s.solves},
+          {"rejected_steps", s.rejected_steps},
+          {"factorizations", s.factorizations}};
 }
 
 Failure failure_from_string(const std::string& s) {
@@ -159,6 +162,9 @@ Summary summary_from_json(const nlohmann::json& j) {
   s.law_evaluations = j.at("law_evaluations").get<long>();
   s.cg_iterations_total = j.at("cg_iterations_total").get<long>();
   s.neighbor_rebuilds = j.at("neighbor_rebuilds").get<long>();
+  s.solves = j.at("solves").get<long>();
+  s.rejected_steps = j.at("rejected_steps").get<long>();
+  s.factorizations = j.at("factorizations").get<long>();
   return s;
 }
 

@@ -1,6 +1,7 @@
 #include "sinter/quasi_static.hpp"
 
 #include "law_pass.hpp"
+#include "sinter/cholesky_preconditioner.hpp"
 
 #include <omp.h>
 
@@ -142,33 +143,53 @@ void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contact
 }
 
 bool QuasiStaticSystem::fill_incidence_rhs() {
+  // Each thread owns a range of particles: it scans every contact in order and files those of
+  // its particles, then sums each particle's rhs over its incidence list. Both orders are the
+  // contact order, so the lists and the sums are those of a serial scatter for any thread count.
   const long nc = static_cast<long>(rows_.size());
   const ContactRow* __restrict row = rows_.data();
   const double* __restrict fa = fa_.data();
-  const int* __restrict end = inc_start_.data() + 1;
+  const int* __restrict start = inc_start_.data();
   int* __restrict fill = fill_.data();
   int* __restrict inc = inc_.data();
   double* __restrict b = b_.data();
-  for (long c = 0; c < nc; ++c) {
-    const ContactRow& r = row[c];
-    const int ki = fill[r.i]++, kj = fill[r.j]++;
-    if (ki >= end[r.i] || kj >= end[r.j]) return false;  // counts were not the contacts
-    inc[ki] = static_cast<int>(c);
-    inc[kj] = static_cast<int>(c) | (1 << 31);
-    const double f = fa[c], fx = f * r.nx, fy = f * r.ny, fz = f * r.nz;
-    double* bi = b + 6 * static_cast<long>(r.i);
-    double* bj = b + 6 * static_cast<long>(r.j);
-    bi[0] += fx, bi[1] += fy, bi[2] += fz;  // -(-F_a n) on i
-    bj[0] -= fx, bj[1] -= fy, bj[2] -= fz;  // -(+F_a n) on j
+  bool ok = true;
+#pragma omp parallel num_threads(threads) reduction(&& : ok)
+  {
+    const auto [p0, p1] = chunk(n_, omp_get_thread_num(), omp_get_num_threads());
+    for (long c = 0; c < nc && ok; ++c) {
+      const int i = row[c].i, j = row[c].j;
+      if (i >= p0 && i < p1) {
+        const int k = fill[i]++;
+        if (k >= start[i + 1]) ok = false;  // counts were not the contacts
+        else inc[k] = static_cast<int>(c);
+      }
+      if (j >= p0 && j < p1) {
+        const int k = fill[j]++;
+        if (k >= start[j + 1]) ok = false;
+        else inc[k] = static_cast<int>(c) | (1 << 31);
+      }
+    }
+    for (long p = p0; p < p1 && ok; ++p) {
+      double bx = 0, by = 0, bz = 0;
+      for (int k = start[p]; k < fill[p]; ++k) {
+        const ContactRow& r = row[inc[k] & 0x7fffffff];
+        const double f = fa[inc[k] & 0x7fffffff];
+        // -(-F_a n) on i, -(+F_a n) on j
+        if (inc[k] < 0) bx -= f * r.nx, by -= f * r.ny, bz -= f * r.nz;
+        else bx += f * r.nx, by += f * r.ny, bz += f * r.nz;
+      }
+      b[6 * p] = bx, b[6 * p + 1] = by, b[6 * p + 2] = bz;
+    }
   }
-  return true;
+  return ok;
 }
 
 void QuasiStaticSystem::assemble_incidence_rhs(const std::vector<double>& radius, double volume_m3,
                                                double pressure_Pa, double drag_rel) {
   const long nc = static_cast<long>(rows_.size());
-  // Incidence lists by a serial counting sort (fixes the gather order: contact order), and the
-  // rhs b_u = -sum F_a (+-n) scattered in the same order (what a per-particle gather would sum).
+  // Incidence lists by a counting sort (fixes the gather order: contact order), and the rhs
+  // b_u = -sum F_a (+-n) summed per particle in the same order.
   // The counts are z when it counts each particle's contacts (the law pass checked its sum);
   // a fill that would overrun a particle's range falls back to counting the rows.
   b_.setZero(dofs());
@@ -367,7 +388,7 @@ class KOperator : public Eigen::EigenBase<KOperator> {
   using RealScalar = double;
   using StorageIndex = int;
   enum { ColsAtCompileTime = Eigen::Dynamic, MaxColsAtCompileTime = Eigen::Dynamic, IsRowMajor = false };
-  explicit KOperator(const QuasiStaticSystem& s) : sys(&s), scratch(s.dofs()) {}
+  KOperator(const QuasiStaticSystem& s, const CholeskyPreconditioner* d) : sys(&s), direct(d), scratch(s.dofs()) {}
   Eigen::Index rows() const { return sys->dofs(); }
   Eigen::Index cols() const { return sys->dofs(); }
   template <typename Rhs>
@@ -375,6 +396,7 @@ class KOperator : public Eigen::EigenBase<KOperator> {
     return Eigen::Product<KOperator, Rhs, Eigen::AliasFreeProduct>(*this, x.derived());
   }
   const QuasiStaticSystem* sys;
+  const CholeskyPreconditioner* direct;  // null: the system's own (block-)Jacobi
   mutable Eigen::VectorXd scratch;
 };
 
@@ -388,11 +410,20 @@ class SystemPreconditioner {
   template <typename M> explicit SystemPreconditioner(const M& m) { compute(m); }
   template <typename M> SystemPreconditioner& analyzePattern(const M&) { return *this; }
   template <typename M> SystemPreconditioner& factorize(const M& m) { return compute(m); }
-  template <typename M> SystemPreconditioner& compute(const M& m) { sys = m.sys; return *this; }
+  template <typename M> SystemPreconditioner& compute(const M& m) {
+    sys = m.sys;
+    direct = m.direct;
+    return *this;
+  }
   template <typename Rhs, typename Dest> void _solve_impl(const Rhs& b, Dest& x) const {
     const Eigen::Ref<const Eigen::VectorXd> bb(b);  // no copy when contiguous
     x.resize(bb.size());
-    sys->precondition(bb.data(), x.data());
+    if (direct) {
+      direct->solve(bb.data(), x.data());
+      x[bb.size() - 1] = sys->box_preconditioner() * bb[bb.size() - 1];
+    } else {
+      sys->precondition(bb.data(), x.data());
+    }
   }
   template <typename Rhs>
   inline const Eigen::Solve<SystemPreconditioner, Rhs> solve(const Eigen::MatrixBase<Rhs>& b) const {
@@ -402,6 +433,7 @@ class SystemPreconditioner {
   Eigen::Index rows() const { return sys->dofs(); }
   Eigen::Index cols() const { return sys->dofs(); }
   const QuasiStaticSystem* sys = nullptr;
+  const CholeskyPreconditioner* direct = nullptr;
 };
 }  // namespace sinter
 
@@ -421,9 +453,10 @@ struct generic_product_impl<sinter::KOperator, Rhs, SparseShape, DenseShape, Gem
 
 namespace sinter {
 SolveReport solve(const QuasiStaticSystem& sys, Eigen::VectorXd& q, double tolerance,
-                  int max_iterations) {
+                  int max_iterations, const CholeskyPreconditioner* direct) {
   SolveReport rep;
-  KOperator K(sys);
+  if (direct && (!direct->ready() || direct->dofs() != 6L * sys.particles())) direct = nullptr;
+  KOperator K(sys, direct);
   Eigen::ConjugateGradient<KOperator, Eigen::Lower | Eigen::Upper, SystemPreconditioner> cg;
   cg.setTolerance(tolerance);
   cg.setMaxIterations(max_iterations);
@@ -451,4 +484,81 @@ SolveReport solve(const QuasiStaticSystem& sys, Eigen::VectorXd& q, double toler
   q = std::move(x);
   return rep;
 }
+}  // namespace sinter
+
+namespace sinter {
+namespace {
+// B of one side of a contact: v_rel = B_i q_i + B_j q_j, B_i = [-I, a_i [n]x], B_j = [I, a_j [n]x].
+inline Eigen::Matrix<double, 3, 6> contact_side(const ContactRow& r, bool jside) {
+  Eigen::Matrix<double, 3, 6> B;
+  const double a = jside ? r.aj : r.ai, s = jside ? 1 : -1;
+  B << s, 0, 0, 0, -a * r.nz, a * r.ny,
+       0, s, 0, a * r.nz, 0, -a * r.nx,
+       0, 0, s, -a * r.ny, a * r.nx, 0;
+  return B;
+}
+inline Eigen::Matrix3d contact_damping(const ContactRow& r) {
+  const Eigen::Vector3d n(r.nx, r.ny, r.nz);
+  return r.eta_t * Eigen::Matrix3d::Identity() + (r.eta_n - r.eta_t) * n * n.transpose();
+}
+}  // namespace
+
+void QuasiStaticSystem::particle_block(Eigen::SparseMatrix<double>& K) const {
+  // Column block j holds its diagonal block (lower part) and, below it, B_k^T D B_j for each
+  // partner k > j in ascending order (pairs met twice, e.g. through two images, are summed).
+  const long n6 = 6L * n_;
+  std::vector<std::vector<std::pair<int, int>>> above(n_);  // (partner, incidence entry)
+  std::vector<int> partners(n_ + 1, 0);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (long j = 0; j < n_; ++j) {
+    auto& a = above[j];
+    for (int k = inc_start_[j]; k < inc_start_[j + 1]; ++k) {
+      const ContactRow& r = rows_[inc_[k] & 0x7fffffff];
+      const int other = inc_[k] < 0 ? r.i : r.j;
+      if (other > j) a.emplace_back(other, inc_[k]);
+    }
+    std::sort(a.begin(), a.end());
+    int distinct = 0;
+    for (std::size_t m = 0; m < a.size(); ++m) distinct += m == 0 || a[m].first != a[m - 1].first;
+    partners[j + 1] = distinct;
+  }
+  std::vector<long> col_start(n_ + 1, 0);  // first nonzero of column 6j
+  for (int j = 0; j < n_; ++j) col_start[j + 1] = col_start[j] + 21 + 36L * partners[j + 1];
+  K.resize(n6, n6);
+  K.resizeNonZeros(col_start[n_]);
+  int* outer = K.outerIndexPtr();
+  int* inner = K.innerIndexPtr();
+  double* val = K.valuePtr();
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (long j = 0; j < n_; ++j) {
+    Eigen::Matrix<double, 6, 6> diag = Eigen::Matrix<double, 6, 6>::Zero();
+    const double dr = drag * r2_[j];
+    for (int k = 0; k < 3; ++k) diag(k, k) = drag, diag(k + 3, k + 3) = dr;
+    for (int k = inc_start_[j]; k < inc_start_[j + 1]; ++k) {
+      const ContactRow& r = rows_[inc_[k] & 0x7fffffff];
+      const auto B = contact_side(r, inc_[k] < 0);
+      diag.noalias() += B.transpose() * contact_damping(r) * B;
+    }
+    // Off-diagonal blocks, one per distinct partner.
+    const auto& a = above[j];
+    std::vector<std::pair<int, Eigen::Matrix<double, 6, 6>>> off;
+    for (std::size_t m = 0; m < a.size(); ++m) {
+      const ContactRow& r = rows_[a[m].second & 0x7fffffff];
+      const bool jside = a[m].second < 0;
+      const Eigen::Matrix<double, 6, 6> blk =
+          contact_side(r, !jside).transpose() * contact_damping(r) * contact_side(r, jside);
+      if (m > 0 && a[m].first == a[m - 1].first) off.back().second += blk;
+      else off.emplace_back(a[m].first, blk);
+    }
+    long p = col_start[j];
+    for (int c = 0; c < 6; ++c) {
+      outer[6 * j + c] = static_cast<int>(p);
+      for (int rr = c; rr < 6; ++rr) inner[p] = static_cast<int>(6 * j + rr), val[p++] = diag(rr, c);
+      for (const auto& [other, blk] : off)
+        for (int rr = 0; rr < 6; ++rr) inner[p] = static_cast<int>(6 * other + rr), val[p++] = blk(rr, c);
+    }
+  }
+  outer[n6] = static_cast<int>(col_start[n_]);
+}
+
 }  // namespace sinter

@@ -9,6 +9,7 @@
 #include <mutex>
 
 #include "sinter/binary_io.hpp"
+#include "sinter/cholesky_preconditioner.hpp"
 #include "sinter/contact_law.hpp"
 #include "sinter/neighbor_list.hpp"
 #include "sinter/quasi_static.hpp"
@@ -32,7 +33,7 @@ std::string to_string(Failure f) {
 namespace {
 
 constexpr std::uint64_t kCheckpointMagic = 0x54504b4352544e53ull;  // "SNTRCKPT"
-constexpr std::uint32_t kCheckpointVersion = 1;
+constexpr std::uint32_t kCheckpointVersion = 2;  // 2: error control and solver counters
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Fingerprint of the parameters a checkpoint must be continued with. Thread count, stop criteria
@@ -60,10 +61,13 @@ std::string params_fingerprint(const SimulationParams& p) {
   }
   w.put_string(p.scheme);
   const QuasiStaticOptions& q = p.quasi_static;
-  for (double v : {q.max_step_strain, q.max_dT_per_step_K, q.cg_tolerance, q.background_drag, q.max_dt_s})
+  for (double v : {q.max_step_strain, q.max_dT_per_step_K, q.cg_tolerance, q.background_drag, q.max_dt_s,
+                   q.error_tolerance})
     w.put(v);
   w.put(q.cg_max_iterations);
   w.put(static_cast<int>(q.integrator));
+  w.put(static_cast<int>(q.step_control));
+  w.put(static_cast<int>(q.preconditioner));
   const ExplicitOptions& e = p.explicit_scheme;
   w.put(static_cast<int>(e.mass_scaling));
   for (double v : {e.mass_scale, e.max_step_strain, e.fixed_dt_s, e.max_dT_per_step_K, e.max_dt_s,
@@ -94,7 +98,12 @@ void validate_params(const SimulationParams& p) {
   positive(p.material.dDb0_m3_s, "material.dDb0_m3_s");
   positive(p.quasi_static.max_step_strain, "quasi_static.max_step_strain");
   positive(p.quasi_static.cg_tolerance, "quasi_static.cg_tolerance");
-  positive(p.quasi_static.max_dT_per_step_K, "quasi_static.max_dT_per_step_K");
+  positive(p.quasi_static.error_tolerance, "quasi_static.error_tolerance");
+  if (!(p.quasi_static.max_dT_per_step_K >= 0))
+    throw InputError("parameters: quasi_static.max_dT_per_step_K must be >= 0 (0: no cap)");
+  if (p.quasi_static.step_control == StepControl::error && p.quasi_static.integrator != Integrator::heun)
+    throw InputError("parameters: quasi_static.step_control 'error' needs integrator 'heun' (its embedded "
+                     "Euler step is the error estimate); use step_control 'strain' with 'euler'");
   positive(p.quasi_static.max_dt_s, "quasi_static.max_dt_s");
   positive(p.model.contact_eta, "model.contact_eta");
   positive(p.neighbor_skin_fraction, "neighbor_skin_fraction");
@@ -137,6 +146,19 @@ struct Simulation::Impl {
   long rebuilds_since_sort = 0;
   std::vector<std::uint64_t> prev_contact_keys;  // sorted (i * n + j) of the previous evaluation
   bool have_prev_contacts = false;
+
+  double dt_next = 0;  // error control's next trial step (0: none yet)
+
+  // Cholesky preconditioner: the factor, the state it was made at (to make it again, bitwise,
+  // after a restore: contact pairs, positions, box, time) and the cost of the CG iterations it
+  // has let through since, beyond what a fresh factor needs.
+  CholeskyPreconditioner chol;
+  std::vector<std::pair<int, int>> chol_pairs;
+  std::vector<Vec3> chol_x;
+  double chol_box = 0, chol_t = 0, chol_excess_s = 0;
+  bool chol_made = false;
+  long factorizations = 0;
+  long solves = 0, rejected_steps = 0;
 
   // Counters and outputs.
   long formed_since_sample = 0, lost_since_sample = 0;
@@ -205,6 +227,7 @@ struct Simulation::Impl {
       key = static_cast<std::uint64_t>(std::min(i, j)) * n + std::max(i, j);
     }
     std::sort(prev_contact_keys.begin(), prev_contact_keys.end());
+    drop_factor();  // its unknowns were in the old order
   }
 
   void ensure_list() {
@@ -238,6 +261,65 @@ struct Simulation::Impl {
     return true;
   }
 
+  // ---- Cholesky preconditioner: when to factorise ----
+  // A fresh factor solves in ~3 iterations (box coupling); iterations beyond that are what an
+  // aged factor costs. Refactorise once their cost since the last factorisation exceeds that of
+  // one factorisation (rent-or-buy: at most twice the best policy in hindsight). Costs are
+  // modelled, not timed, so that the policy (and the run) is deterministic: factorisation at
+  // kFactorFlops flop/s (BLAS-3), a CG iteration at kSolveFlops flop/s on the factor's two
+  // triangular solves plus the matrix-free product.
+  static constexpr int kFreshFactorIterations = 4;
+  static constexpr double kFactorFlops = 5e9, kSolveFlops = 0.7e9, kApplyPerContact_s = 3e-8;
+  double factor_cost_s() const { return chol.stats().factor_flops / kFactorFlops; }
+  double factor_iteration_s() const {
+    return 4 * chol.stats().factor_nnz / kSolveFlops + kApplyPerContact_s * double(sys.rows().size());
+  }
+  void drop_factor() {
+    chol.reset();
+    chol_made = false;
+    chol_pairs.clear();
+    chol_x.clear();
+    chol_excess_s = 0;
+  }
+
+  // The factor for the system just assembled at (xs, L, ts): the kept one unless it is due for
+  // renewal (or was lost in a restore: then it is made again from its own state). Null when the
+  // factorisation fails (CG falls back to block-Jacobi for this solve).
+  const CholeskyPreconditioner* factor_for(const std::vector<Vec3>& xs, double L, double ts) {
+    if (chol_made && !chol.ready()) remake_factor();
+    if (!chol.ready() || chol_excess_s > factor_cost_s()) {
+      chol_pairs.resize(contacts.size());
+      for (std::size_t c = 0; c < contacts.size(); ++c) chol_pairs[c] = {contacts[c].i, contacts[c].j};
+      chol_x = xs;
+      chol_box = L;
+      chol_t = ts;
+      chol_excess_s = 0;
+      chol_made = true;
+      ++factorizations;
+      if (!chol.factorize(sys)) drop_factor();  // not positive definite to CHOLMOD: block-Jacobi
+    }
+    return chol.ready() ? &chol : nullptr;
+  }
+
+  // The system of the factor's saved state assembled again (same contacts, law and arithmetic).
+  void remake_factor() {
+    std::vector<ContactGeometry> cs(chol_pairs.size());
+    std::vector<int> zc(n, 0);
+    for (std::size_t c = 0; c < chol_pairs.size(); ++c) {
+      const auto [i, j] = chol_pairs[c];
+      const Vec3 d = minimum_image(chol_x[j] - chol_x[i], chol_box);
+      cs[c] = {i, j, d, std::sqrt(d.squaredNorm())};
+      ++zc[i], ++zc[j];
+    }
+    const double mean_z = n ? 2.0 * cs.size() / n : 0;
+    const ContactLaw law = ContactLaw::at(params.material, params.model, *tables, program.at(chol_t), mean_z);
+    QuasiStaticSystem s0;
+    s0.law_kernel = sys.law_kernel;
+    s0.assemble(cs, r, zc, law, chol_box * chol_box * chol_box, params.applied_pressure_Pa,
+                params.quasi_static.background_drag, Preconditioner::block_jacobi, threads);
+    chol.factorize(s0);
+  }
+
   // Quasi-static: assemble and solve K q = b at (xs, L, ts).
   bool evaluate(const std::vector<Vec3>& xs, double L, double ts, Eigen::VectorXd& qs) {
     if (!assemble_at(xs, L, ts, params.quasi_static.background_drag)) return false;
@@ -251,8 +333,12 @@ struct Simulation::Impl {
                            ? "that background_drag = " + std::to_string(params.quasi_static.background_drag) +
                                  " resists too weakly (a block pivot below half of what the drag guarantees, or below 1e-15)"
                            : std::string("and background_drag = 0")));
-    last_solve = solve(sys, qs, params.quasi_static.cg_tolerance, params.quasi_static.cg_max_iterations);
+    const CholeskyPreconditioner* direct = nullptr;
+    if (params.quasi_static.preconditioner == Preconditioner::cholesky) direct = factor_for(xs, L, ts);
+    last_solve = solve(sys, qs, params.quasi_static.cg_tolerance, params.quasi_static.cg_max_iterations, direct);
     cg_iterations_total += last_solve.iterations;
+    ++solves;
+    if (direct) chol_excess_s += std::max(0, last_solve.iterations - kFreshFactorIterations) * factor_iteration_s();
     if (!last_solve.finite) return fail(Failure::non_finite, "the velocity solve produced non-finite values");
     if (!last_solve.converged && last_solve.residual > 100 * params.quasi_static.cg_tolerance)
       return fail(Failure::solver_stalled, "CG did not converge: relative residual " +
@@ -358,7 +444,7 @@ struct Simulation::Impl {
 
   double cap_dt(double dt, double max_dT) const {
     const double rate = std::abs(program.rate_at(t));
-    if (rate > 0) dt = std::min(dt, max_dT / rate);
+    if (rate > 0 && max_dT > 0) dt = std::min(dt, max_dT / rate);
     const double tb = program.next_breakpoint(t);
     if (tb - t > 0 && tb - t < dt) dt = tb - t;
     if (params.stop.time_s > 0 && params.stop.time_s - t > 0) dt = std::min(dt, params.stop.time_s - t);
@@ -415,6 +501,7 @@ struct Simulation::Impl {
     if (!evaluate(x, box, t, q)) return false;
     if (!observe_and_continue()) return false;
     const QuasiStaticOptions& o = params.quasi_static;
+    if (o.step_control == StepControl::error) return error_controlled_step();
     const double dt = choose_dt(q, o.max_step_strain, o.max_dT_per_step_K, o.max_dt_s);
     if (!dt_ok(dt)) return false;
     std::vector<Vec3> x1;
@@ -422,11 +509,9 @@ struct Simulation::Impl {
     advance(x, box, q, dt, x1, L1);
     if (params.quasi_static.integrator == Integrator::heun) {
       // Predictor-corrector: velocity at the predicted state, then the mean of both.
-      Eigen::VectorXd q1 = q;
-      if (list.needs_rebuild(x1, L1)) list.build(x1, r, L1, params.model.contact_eta, skin(), threads);
-      Eigen::VectorXd q2 = q1;
-      if (!evaluate(x1, L1, t + dt, q2)) return false;
-      const Eigen::VectorXd qm = 0.5 * (q1 + q2);
+      Eigen::VectorXd q2 = q;
+      if (!evaluate_predicted(x1, L1, t + dt, q2)) return false;
+      const Eigen::VectorXd qm = 0.5 * (q + q2);
       advance(x, box, qm, dt, x1, L1);
       q = q2;
     }
@@ -434,6 +519,70 @@ struct Simulation::Impl {
     return true;
   }
 
+  bool evaluate_predicted(const std::vector<Vec3>& x1, double L1, double t1, Eigen::VectorXd& q1) {
+    if (list.needs_rebuild(x1, L1)) list.build(x1, r, L1, params.model.contact_eta, skin(), threads);
+    return evaluate(x1, L1, t1, q1);
+  }
+
+  // The local error of a Heun step, its Heun-minus-Euler difference, measured where the law
+  // sees it: the change dt/2 |v_n2 - v_n1| of each contact's centre distance over its R* (on the
+  // contacts of the predicted state, whose system is the last assembled), as an RMS over
+  // contacts (the mean square keeps one fast small contact from setting everyone's step), or
+  // the box strain dt/2 |edot2 - edot1| doubled (a contact distance is ~2 R*; the density's
+  // error), whichever is larger. Motions along the network's near-mechanisms, which the CG
+  // leaves least converged, change no contact distance and do not count.
+  double local_error(const Eigen::VectorXd& q1, const Eigen::VectorXd& q2, double dt) const {
+    const auto& rows = sys.rows();
+    double sum = 0;
+    Eigen::VectorXd dq = q2 - q1;
+    for (std::size_t c = 0; c < rows.size(); ++c) {
+      const ContactRow& row = rows[c];
+      const Vec3 n(row.nx, row.ny, row.nz);
+      const double dvn = sys.relative_velocity(c, dq.data()).dot(n);
+      const double rs = ContactLaw::effective_radius(r[row.i], r[row.j]);
+      sum += dvn * dvn / (rs * rs);
+    }
+    const double box_error = 2 * std::abs(dq[dq.size() - 1]);
+    return 0.5 * dt * std::max(std::sqrt(sum / std::max<std::size_t>(1, rows.size())), box_error);
+  }
+
+  // Heun with its embedded Euler estimate (q at x is the start velocity). A step whose error
+  // exceeds the tolerance is redone with a smaller dt. A contact born or lost inside a step is
+  // seen by the predictor's evaluation (its contact set is that of the predicted positions): its
+  // jump in the velocities enters the estimate, and a step that crosses many such events at
+  // once is shrunk like any other step with a large error.
+  bool error_controlled_step() {
+    const QuasiStaticOptions& o = params.quasi_static;
+    constexpr double kSafety = 0.9, kShrinkMin = 0.2, kGrowMax = 5;
+    constexpr int kMaxRejections = 60;
+    // First step: the displacement estimate at the strain default; later: the controller's.
+    double dt = dt_next > 0 ? dt_next : choose_dt(q, QuasiStaticOptions{}.max_step_strain, 0, o.max_dt_s);
+    bool rejected = false;
+    for (int attempt = 0;; ++attempt) {
+      dt = cap_dt(std::min(dt, o.max_dt_s), o.max_dT_per_step_K);
+      if (!dt_ok(dt)) return false;
+      std::vector<Vec3> x1;
+      double L1 = 0;
+      advance(x, box, q, dt, x1, L1);
+      Eigen::VectorXd q2 = q;
+      if (!evaluate_predicted(x1, L1, t + dt, q2)) return false;
+      const double ratio = local_error(q, q2, dt) / o.error_tolerance;
+      const double factor = ratio > 0 ? kSafety / std::sqrt(ratio) : kGrowMax;
+      if (ratio <= 1) {
+        advance(x, box, 0.5 * (q + q2), dt, x1, L1);
+        q = std::move(q2);
+        dt_next = dt * std::clamp(factor, kShrinkMin, rejected ? 1.0 : kGrowMax);
+        commit_step(std::move(x1), L1, dt);
+        return true;
+      }
+      ++rejected_steps;
+      rejected = true;
+      if (attempt >= kMaxRejections)
+        return fail(Failure::step_underflow, "error control rejected " + std::to_string(attempt + 1) +
+                                                 " steps in a row (dt = " + std::to_string(dt) + " s)");
+      dt *= std::max(kShrinkMin, factor);
+    }
+  }
 
   // ---- explicit scheme: velocity Verlet with scaled masses (MODEL.md section 7) ----
   Eigen::VectorXd inv_mass;        // per degree of freedom; 0 freezes a dof without resistance
@@ -583,6 +732,16 @@ struct Simulation::Impl {
     w.put_string(stop_reason);
     w.put(volume_solid);
     w.put(inertia_ratio);
+    w.put(dt_next);
+    w.put(solves);
+    w.put(rejected_steps);
+    w.put(chol_made);
+    w.put_vector(chol_pairs);
+    w.put_vector(chol_x);
+    w.put(chol_box);
+    w.put(chol_t);
+    w.put(chol_excess_s);
+    w.put(factorizations);
     return w.finish_with_checksum();
   }
 
@@ -635,6 +794,21 @@ struct Simulation::Impl {
     stop_reason = rd.get_string();
     volume_solid = rd.get<double>();
     inertia_ratio = rd.get<double>();
+    dt_next = rd.get<double>();
+    solves = rd.get<long>();
+    rejected_steps = rd.get<long>();
+    chol_made = rd.get<bool>();
+    chol_pairs = rd.get_vector<std::pair<int, int>>();
+    chol_x = rd.get_vector<Vec3>();
+    chol_box = rd.get<double>();
+    chol_t = rd.get<double>();
+    chol_excess_s = rd.get<double>();
+    factorizations = rd.get<long>();
+    if (chol_made && (chol_x.size() != std::size_t(n) ||
+                      std::any_of(chol_pairs.begin(), chol_pairs.end(), [&](const auto& p) {
+                        return p.first < 0 || p.second < 0 || p.first >= n || p.second >= n;
+                      })))
+      throw InputError(path + ": inconsistent checkpoint contents (preconditioner state)");
     if (!rd.at_end() || n < 0 || x.size() != std::size_t(n) || r.size() != std::size_t(n) ||
         id.size() != std::size_t(n) || q.size() != 6 * n + 1)
       throw InputError(path + ": inconsistent checkpoint contents");
@@ -693,6 +867,9 @@ Summary Simulation::summary() const {
   s.out_of_range_fraction = m.law_evaluations ? double(m.out_of_range_evaluations) / m.law_evaluations : 0;
   s.cg_iterations_total = m.cg_iterations_total;
   s.neighbor_rebuilds = m.list.builds();
+  s.solves = m.solves;
+  s.rejected_steps = m.rejected_steps;
+  s.factorizations = m.factorizations;
   return s;
 }
 

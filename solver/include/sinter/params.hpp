@@ -48,13 +48,22 @@ struct TemperatureProgramSpec {
 };
 
 enum class Integrator { euler, heun };
+// error: Heun's step set by its embedded Euler estimate of the local error; strain: the step
+// that moves the fastest contact by max_step_strain R* (sessions 1-4).
+enum class StepControl { error, strain };
+// CG preconditioner: the 6x6 diagonal blocks (matrix-free, the reference), their diagonal, or a
+// sparse Cholesky factor of the particle block reused over steps (quasi_static.hpp).
+enum class Preconditioner { block_jacobi, jacobi, cholesky };
 
-// Defaults from measurements (README "Accuracy against cost"; studies/convergence.json and
-// studies/paper-settings.json): Heun at step 0.008 with CG tolerance 1e-6 is within 3e-4 in
-// density of Heun at 1e-3 / 1e-8 on mono and log-normal, Z0 = 4..6, at 1/5 to 1/12 of the cost.
 struct QuasiStaticOptions {
-  double max_step_strain = 8e-3;      // largest contact displacement per step / R*
-  double max_dT_per_step_K = 2.0;     // cap on the temperature change per step
+  StepControl step_control = StepControl::error;
+  // error: accept a step when its local error (Heun - Euler: the RMS over contacts of the
+  // change of the centre distance over R*, or twice the box strain, the larger) <= this.
+  double error_tolerance = 3e-4;
+  double max_step_strain = 8e-3;      // strain: the step (unused by error)
+  // Cap on the temperature change per step (<= 0: none). Error control sees the temperature's
+  // effect on the rates; the strain step needs the cap (2 K there in sessions 2-4).
+  double max_dT_per_step_K = 0;
   double cg_tolerance = 1e-6;         // relative residual
   int cg_max_iterations = 10000;   // floppy Z0 = 4 packings need thousands at first
   // Of the mean eta_n, on every degree of freedom. At 1e-9 CG stalls near residual 6e-6 on
@@ -63,6 +72,7 @@ struct QuasiStaticOptions {
   double background_drag = 1e-6;
   Integrator integrator = Integrator::heun;
   double max_dt_s = 60.0;             // absolute cap (a packing with no contact has no rate)
+  Preconditioner preconditioner = Preconditioner::block_jacobi;
 };
 
 // Explicit scheme (MODEL.md section 7, "Newton's equations"): velocity Verlet with scaled masses.

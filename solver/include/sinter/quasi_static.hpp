@@ -5,6 +5,7 @@
 // K is applied matrix-free (contact pass + per-particle gather, race-free and deterministic for
 // any thread count); the preconditioner is block-Jacobi (6x6 per particle) or plain Jacobi.
 #include <Eigen/Core>
+#include <Eigen/SparseCore>
 #include <array>
 #include <vector>
 
@@ -22,8 +23,6 @@ struct alignas(64) ContactRow {
   double eta_n, eta_t;
   double len() const { return ai + aj; }  // centre distance r_ij (branch-vector length)
 };
-
-enum class Preconditioner { block_jacobi, jacobi };
 
 // The law pass's code: automatic takes the widest the CPU has (AVX-512, AVX2+FMA, baseline x86-64).
 enum class LawKernel { automatic, baseline, avx2, avx512 };
@@ -49,6 +48,10 @@ class QuasiStaticSystem {
   Eigen::Index dofs() const { return 6 * static_cast<Eigen::Index>(n_) + 1; }
   void apply(const double* q, double* y) const;          // y = K q
   void precondition(const double* r, double* z) const;   // z = P^-1 r
+  // The particle block of K (6N x 6N: contacts and drag, not the box unknown), lower triangle,
+  // column-major; its pattern depends on the contact set only.
+  void particle_block(Eigen::SparseMatrix<double>& K) const;
+  double box_preconditioner() const { return pinv_box_; }  // 1 / K_box,box
   const Eigen::VectorXd& rhs() const { return b_; }
   const std::vector<ContactRow>& rows() const { return rows_; }
   const std::vector<double>& sintering_force() const { return fa_; }
@@ -103,8 +106,10 @@ struct SolveReport {
   bool finite = true;
 };
 
+class CholeskyPreconditioner;
 // Preconditioned conjugate gradient (Eigen) on the matrix-free operator, warm-started from q.
+// The preconditioner is `direct` when given and ready for this system's size, else the system's.
 SolveReport solve(const QuasiStaticSystem& sys, Eigen::VectorXd& q, double tolerance,
-                  int max_iterations);
+                  int max_iterations, const CholeskyPreconditioner* direct = nullptr);
 
 }  // namespace sinter

@@ -46,6 +46,9 @@ struct Summary {
   long law_evaluations = 0;
   long cg_iterations_total = 0;
   long neighbor_rebuilds = 0;
+  long solves = 0;           // quasi-static linear solves (two per accepted Heun step, one per rejected)
+  long rejected_steps = 0;   // error control: steps redone with a smaller dt
+  long factorizations = 0;   // numeric factorisations of the Cholesky preconditioner
 };
 inline constexpr std::array<double, 4> kSummaryDensities{0.70, 0.75, 0.80, 0.85};
 

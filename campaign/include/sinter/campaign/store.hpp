@@ -124,7 +124,7 @@ class Db {
   std::string path_;
 };
 
-inline constexpr int kSchemaVersion = 1;
+inline constexpr int kSchemaVersion = 2;
 inline constexpr std::int32_t kApplicationId = 0x53494e54;  // "SINT"
 
 // Filesystem magic numbers (statfs f_type) on which SQLite's WAL is unsafe; returns the name

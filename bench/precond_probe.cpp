@@ -1,0 +1,72 @@
+// The first quasi-static solve of a packing with each preconditioner: iterations, times, and for
+// the sparse Cholesky its analysis, factorisation, fill and memory. Prints one line per method.
+//   precond_probe PACKING.sinp [tolerance=1e-4] [threads=1] [methods=bj,chol]
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "sinter/cholesky_preconditioner.hpp"
+#include "sinter/configuration.hpp"
+#include "sinter/contact_law.hpp"
+#include "sinter/neighbor_list.hpp"
+#include "sinter/params.hpp"
+#include "sinter/quasi_static.hpp"
+#include "sinter/tables.hpp"
+
+using namespace sinter;
+using clk = std::chrono::steady_clock;
+static double since(clk::time_point t) { return std::chrono::duration<double>(clk::now() - t).count(); }
+
+int main(int argc, char** argv) {
+  if (argc < 2) return std::fprintf(stderr, "usage: precond_probe PACKING [tol] [threads] [methods]\n"), 2;
+  const Configuration c = read_configuration(argv[1]);
+  const double tol = argc > 2 ? std::atof(argv[2]) : 1e-4;
+  const int threads = argc > 3 ? std::atoi(argv[3]) : 1;
+  const std::string methods = argc > 4 ? argv[4] : "bj,chol";
+  const SimulationParams p;
+  NeighborList nl;
+  double rmax = 0;
+  for (double r : c.radius_m) rmax = std::max(rmax, r);
+  nl.build(c.position_m, c.radius_m, c.box_m, p.model.contact_eta, 0.05 * rmax, threads);
+  std::vector<ContactGeometry> contacts;
+  nl.find_contacts(c.position_m, c.radius_m, c.box_m, contacts, threads);
+  std::vector<int> z(c.size(), 0);
+  for (const auto& g : contacts) ++z[g.i], ++z[g.j];
+  const double mean_z = 2.0 * contacts.size() / c.size();
+  const ContactLaw law = ContactLaw::at(p.material, p.model, shipped_equilibrium_surfaces(),
+                                        p.temperature.start_K, mean_z);
+  QuasiStaticSystem sys;
+  sys.assemble(contacts, c.radius_m, z, law, std::pow(c.box_m, 3), 0, p.quasi_static.background_drag,
+               Preconditioner::block_jacobi, threads);
+  std::printf("packing %s N %zu Z %.3f contacts %zu tol %g threads %d\n", argv[1], c.size(), mean_z,
+              contacts.size(), tol, threads);
+  Eigen::VectorXd ref;
+  if (methods.find("bj") != std::string::npos) {
+    Eigen::VectorXd q;
+    const auto t0 = clk::now();
+    const SolveReport r = solve(sys, q, tol, 100000);
+    std::printf("block_jacobi iterations %d residual %.2e solve_s %.3f\n", r.iterations, r.residual, since(t0));
+    ref = q;
+  }
+  if (methods.find("chol") != std::string::npos) {
+    CholeskyPreconditioner chol;
+    auto t0 = clk::now();
+    Eigen::SparseMatrix<double> K;
+    sys.particle_block(K);
+    const double build_s = since(t0);
+    t0 = clk::now();
+    const bool ok = chol.factorize(sys);
+    const double fac_s = since(t0);
+    Eigen::VectorXd q;
+    t0 = clk::now();
+    const SolveReport r = solve(sys, q, tol, 100000, &chol);
+    const double sol_s = since(t0);
+    const CholeskyStats& s = chol.stats();
+    std::printf("cholesky ok %d block_nnz %ld build_s %.3f analyze_s %.3f factor_s %.3f L_nnz %.3g "
+                "L_MB %.0f gflop %.2f iterations %d residual %.2e solve_s %.3f\n",
+                ok, static_cast<long>(K.nonZeros()), build_s, s.analyze_s, s.factor_s, s.factor_nnz,
+                s.factor_nnz * 8 / 1e6, s.factor_flops / 1e9, r.iterations, r.residual, sol_s);
+    if (ref.size()) std::printf("max |q_chol - q_bj| / max |q_bj| = %.2e\n", (q - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff());
+  }
+}

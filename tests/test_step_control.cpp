@@ -1,0 +1,90 @@
+// Error-controlled Heun steps (QuasiStaticOptions::step_control = error): accuracy against a
+// run at a 10x tighter tolerance on a loose log-normal packing whose contacts form and break,
+// rejected steps redone, and the options that cannot work together refused.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "sinter/packing_generator.hpp"
+#include "sinter/simulation.hpp"
+
+using namespace sinter;
+
+namespace {
+
+Configuration loose_lognormal() {
+  PackingParams pp;
+  pp.n_particles = 400;
+  pp.density = 0.565;
+  pp.target_z = 4;
+  pp.distribution = SizeDistribution::lognormal;
+  pp.seed = 11;
+  return generate_packing(pp);
+}
+
+SimulationParams params(double error_tolerance) {
+  SimulationParams p;
+  p.quasi_static.error_tolerance = error_tolerance;
+  p.quasi_static.cg_tolerance = 1e-8;  // the step's error, not the solver's
+  p.stop.density = 0.76;
+  p.output.every_density = 0.002;
+  return p;
+}
+
+// Density at time t on the sampled curve (linear between samples).
+double density_at(const std::vector<Sample>& s, double t) {
+  auto it = std::lower_bound(s.begin(), s.end(), t, [](const Sample& a, double v) { return a.t_s < v; });
+  if (it == s.begin()) return it->density;
+  const Sample &b = *it, &a = *(it - 1);
+  return a.density + (b.density - a.density) * (t - a.t_s) / (b.t_s - a.t_s);
+}
+
+}  // namespace
+
+TEST(StepControl, DefaultToleranceTracksTightReferenceThroughContactEvents) {
+  const Configuration c = loose_lognormal();
+  Simulation ref(c, params(0.1 * QuasiStaticOptions{}.error_tolerance));
+  ref.run({});
+  Simulation run(c, params(QuasiStaticOptions{}.error_tolerance));
+  run.run({});
+  ASSERT_EQ(ref.summary().stop_reason, "density") << ref.summary().failure_message;
+  ASSERT_EQ(run.summary().stop_reason, "density") << run.summary().failure_message;
+  long formed = 0;
+  for (const Sample& s : run.samples()) formed += s.contacts_formed;
+  ASSERT_GT(formed, 100);  // the window has contact events (births), not only smooth flow
+  double worst = 0;
+  for (const Sample& s : run.samples())
+    if (s.t_s <= ref.samples().back().t_s) worst = std::max(worst, std::abs(s.density - density_at(ref.samples(), s.t_s)));
+  // Issue 11's accuracy floor for the default tolerance: 3e-4 in density.
+  EXPECT_LE(worst, 3e-4);
+  const double t75 = run.summary().time_to_density_s[1], t75_ref = ref.summary().time_to_density_s[1];
+  EXPECT_LE(std::abs(t75 / t75_ref - 1), 3e-4);  // and 3e-4 relative in the time to 0.75
+  EXPECT_LT(run.summary().steps, ref.summary().steps / 3);  // the tolerance buys steps
+  std::printf("default tolerance: %ld steps (%ld rejected), reference %ld steps; max |drho| %.2e, t_0.75 %.2e\n",
+              run.summary().steps, run.summary().rejected_steps, ref.summary().steps, worst,
+              std::abs(t75 / t75_ref - 1));
+}
+
+TEST(StepControl, RejectedStepsAreRedoneAndCounted) {
+  // The first trial step is the displacement estimate at max_step_strain 8e-3; at tolerance 1e-6
+  // it is far too large and must be redone smaller.
+  const Configuration c = loose_lognormal();
+  SimulationParams p = params(1e-6);
+  p.stop.density = 0;
+  p.stop.steps = 5;
+  Simulation sim(c, p);
+  sim.run({});
+  ASSERT_EQ(sim.summary().stop_reason, "steps") << sim.summary().failure_message;
+  EXPECT_GE(sim.summary().rejected_steps, 1);
+  // Per step one solve at its start and one per trial; one more at the start of the stopping step.
+  EXPECT_EQ(sim.summary().solves, 2 * sim.summary().steps + sim.summary().rejected_steps + 1);
+}
+
+TEST(StepControl, EulerCannotEstimateItsError) {
+  SimulationParams p;
+  p.quasi_static.integrator = Integrator::euler;  // step_control stays error
+  EXPECT_THROW(Simulation(loose_lognormal(), p), InputError);
+  p.quasi_static.step_control = StepControl::strain;
+  EXPECT_NO_THROW(Simulation(loose_lognormal(), p));
+}
