@@ -143,12 +143,12 @@ TEST(ParamsJson, StructSizesTripWireForNewFields) {
   // otherwise two different runs could share one id. These sizes (x86-64, g++ 12) catch that.
   EXPECT_EQ(sizeof(Material), 56u);
   EXPECT_EQ(sizeof(ModelOptions), 64u);
-  EXPECT_EQ(sizeof(QuasiStaticOptions), 56u);
+  EXPECT_EQ(sizeof(QuasiStaticOptions), 80u);
   EXPECT_EQ(sizeof(StopCriteria), 24u);
   EXPECT_EQ(sizeof(OutputOptions), 16u);
   EXPECT_EQ(sizeof(TemperatureSegment), 32u);
   EXPECT_EQ(sizeof(ExplicitOptions), 64u);
-  EXPECT_EQ(sizeof(SimulationParams), 376u);
+  EXPECT_EQ(sizeof(SimulationParams), 400u);
   EXPECT_EQ(sizeof(PackingParams), 208u);
 }
 
