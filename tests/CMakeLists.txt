@@ -23,3 +23,9 @@ foreach(src ${TEST_SOURCES})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=passive")
 endforeach()
+
+# The equilibrium-surface generator (tools/surfaces/, Python + Surface Evolver): a coarse case.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME surfaces.coarse_psi60
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/surfaces/test_surfaces.py)
+set_tests_properties(surfaces.coarse_psi60 PROPERTIES TIMEOUT 300)

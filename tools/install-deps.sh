@@ -3,7 +3,8 @@
 set -euo pipefail
 pkgs=(build-essential cmake git pkg-config libeigen3-dev nlohmann-json3-dev libsqlite3-dev sqlite3
       libcli11-dev libfmt-dev libspdlog-dev libvalijson-dev libssl-dev googletest libgtest-dev
-      libbenchmark-dev gnuplot-nox valgrind)
+      libbenchmark-dev gnuplot-nox valgrind
+      evolver-nox python3)  # evolver-nox, python3: tools/surfaces/ and its test
 missing=()
 for p in "${pkgs[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
 if ((${#missing[@]})); then

@@ -1,0 +1,292 @@
+"""Surface Evolver unit-cell models of equal sintering grains (../../docs/surfaces.md).
+
+Each builder returns a Mesh: a coarse triangulation of the cell at centre distance s (R = 1) with
+the constraints of ../shared/docs/SURFACES-METHOD.md. Constraint formulas use the Evolver
+parameter `ss` (= s), so the energy derivative only changes `ss` and re-minimises the same mesh.
+"""
+import math
+
+# Facet colours mark the facet kind; Evolver copies colours to the facets a refinement makes.
+FREE1, GB, FREE2 = 1, 2, 4
+
+
+class Mesh:
+    def __init__(self, lattice, branch, s, psi_deg):
+        self.lattice, self.branch, self.s, self.psi = lattice, branch, s, psi_deg
+        self.constraints = {}  # number -> (formula, content or None)
+        self.verts = []  # (x, y, z, frozenset of constraints)
+        self.faces = []  # (v0, v1, v2, colour, tension, outward reference point or None)
+        self.bodies = {}  # body -> (target volume, [(face index, sign)])
+        self.quantities = {}  # name -> (scalar integrand, facet colours), held at 0
+
+    def vertex(self, p, cons=()):
+        self.verts.append((p[0], p[1], p[2], frozenset(cons)))
+        return len(self.verts) - 1
+
+    def face(self, a, b, c, colour, tension, outward_from, body_signs):
+        """Triangle oriented so that its normal points away from `outward_from`."""
+        pa, pb, pc = (self.verts[i][:3] for i in (a, b, c))
+        n = cross(sub(pb, pa), sub(pc, pa))
+        cen = [(pa[k] + pb[k] + pc[k]) / 3 for k in range(3)]
+        if dot(n, sub(cen, outward_from)) < 0:
+            b, c = c, b
+        self.faces.append((a, b, c, colour, tension))
+        for body, sign in body_signs:
+            self.bodies[body][1].append((len(self.faces) - 1, sign))
+
+    def datafile(self):
+        cos_psi = math.cos(math.radians(self.psi))
+        out = [f"// {self.lattice} {self.branch} s = {self.s} psi = {self.psi}",
+               f"parameter ss = {self.s!r}", f"parameter cpsi = {cos_psi!r}", ""]
+        for k, (formula, content) in sorted(self.constraints.items()):
+            out.append(f"constraint {k}\nformula: {formula}")
+            if content:
+                out.append("content:\n" + "\n".join(f"c{i + 1}: {c}" for i, c in enumerate(content)))
+            out.append("")
+        for name, (integrand, _) in sorted(self.quantities.items()):
+            out.append(f"quantity {name} fixed = 0 method facet_scalar_integral\n"
+                       f"scalar_integrand: {integrand}\n")
+        out.append("vertices")
+        for i, (x, y, z, cons) in enumerate(self.verts):
+            c = (" constraints " + " ".join(map(str, sorted(cons)))) if cons else ""
+            out.append(f"{i + 1} {x!r} {y!r} {z!r}{c}")
+        edges, out_edges = {}, ["", "edges"]
+
+        def edge(a, b):
+            if (a, b) in edges:
+                return edges[(a, b)]
+            if (b, a) in edges:
+                return -edges[(b, a)]
+            edges[(a, b)] = len(edges) + 1
+            cons = self.verts[a][3] & self.verts[b][3]
+            c = (" constraints " + " ".join(map(str, sorted(cons)))) if cons else ""
+            out_edges.append(f"{len(edges)} {a + 1} {b + 1}{c}")
+            return edges[(a, b)]
+
+        faces_out = ["", "faces"]
+        for i, (a, b, c, colour, tension) in enumerate(self.faces):
+            e = (edge(a, b), edge(b, c), edge(c, a))
+            cons = self.verts[a][3] & self.verts[b][3] & self.verts[c][3]
+            cs = (" constraints " + " ".join(map(str, sorted(cons)))) if cons else ""
+            qs = "".join(f" quantity {q}" for q, (_, cols) in sorted(self.quantities.items())
+                         if colour in cols)
+            faces_out.append(f"{i + 1} {e[0]} {e[1]} {e[2]} tension {tension!r} color {colour}{cs}{qs}")
+        out += out_edges + faces_out + ["", "bodies"]
+        for body, (vol, members) in sorted(self.bodies.items()):
+            out.append(f"{body} " + " ".join(str(s * (f + 1)) for f, s in members) + f" volume {vol!r}")
+        return "\n".join(out) + "\n"
+
+
+def sub(a, b):
+    return [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+
+
+def dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def on_sphere(p, centre, r):
+    d = sub(p, centre)
+    n = math.sqrt(dot(d, d))
+    return [centre[k] + r * d[k] / n for k in range(3)]
+
+
+def patch(mesh, loop, centre, r, rings, colour, tension, body_signs, outward_from):
+    """Free-surface patch: a boundary loop of vertex ids filled by rings shrinking to one apex,
+    the ring points pushed onto the sphere (centre, r) that starts the evolution."""
+    pts = [mesh.verts[i][:3] for i in loop]
+    mean = [sum(p[k] for p in pts) / len(pts) for k in range(3)]
+    apex = on_sphere(mean, centre, r)
+    prev = loop
+    for j in range(1, rings):
+        lam = j / rings
+        ring = [mesh.vertex(on_sphere([(1 - lam) * p[k] + lam * apex[k] for k in range(3)], centre, r))
+                for p in pts]
+        n = len(ring)
+        for i in range(n):
+            a, b, c, d = prev[i], prev[(i + 1) % n], ring[(i + 1) % n], ring[i]
+            mesh.face(a, b, c, colour, tension, outward_from, body_signs)
+            mesh.face(a, c, d, colour, tension, outward_from, body_signs)
+        prev = ring
+    top = mesh.vertex(apex)
+    for i in range(len(prev)):
+        mesh.face(prev[i], prev[(i + 1) % len(prev)], top, colour, tension, outward_from, body_signs)
+
+
+def arc(mesh, p0, p1, centre, r, n, cons):
+    """n - 1 interior vertices on the circle arc from p0 to p1 (both on the sphere (centre, r))."""
+    ids = []
+    for j in range(1, n):
+        t = j / n
+        ids.append(mesh.vertex(on_sphere([(1 - t) * p0[k] + t * p1[k] for k in range(3)], centre, r),
+                               cons))
+    return ids
+
+
+def sc_cell(mesh):
+    # 1-3: mirror planes x, y, z = 0; 4-6: grain-boundary walls x, y, z = s/2.
+    for k, c in enumerate("xyz"):
+        mesh.constraints[k + 1] = (f"{c} = 0", None)
+        mesh.constraints[k + 4] = (f"{c} = ss/2", None)
+    mesh.bodies[1] = (math.pi / 6, [])
+
+
+def build_sc_open(s, psi_deg, n=3, rings=3):
+    """1/8 grain, three GB quarter discs on the walls, the free surface meeting all six planes."""
+    m = Mesh("sc", "open_pores", s, psi_deg)
+    sc_cell(m)
+    h, r0 = s / 2, 1.0
+    a = math.sqrt(r0 * r0 - h * h)
+    o = [0.0, 0.0, 0.0]
+    cos_psi = math.cos(math.radians(psi_deg))
+    loop = []
+    # Walk the six boundary arcs: wall x, mirror z, wall y, mirror x, wall z, mirror y.
+    corners = []
+    for w in range(3):  # wall axis w: contact arc from the plane of axis (w+2) to that of (w+1)
+        u, v = (w + 1) % 3, (w + 2) % 3
+        p_start = [0.0] * 3; p_start[w] = h; p_start[v] = a   # on wall w and mirror u
+        p_end = [0.0] * 3; p_end[w] = h; p_end[u] = a         # on wall w and mirror v
+        corners.append((w, u, v, p_start, p_end))
+    for idx, (w, u, v, p_start, p_end) in enumerate(corners):
+        i0 = m.vertex(p_start, {w + 4, u + 1})
+        wall_centre = [0.0] * 3; wall_centre[w] = h
+        mid = arc(m, p_start, p_end, wall_centre, a, n, {w + 4})
+        i1 = m.vertex(p_end, {w + 4, v + 1})
+        # GB quarter disc: fan from the wall centre (on the wall and both mirrors).
+        c = m.vertex(wall_centre, {w + 4, u + 1, v + 1})
+        chain = [i0] + mid + [i1]
+        for j in range(len(chain) - 1):
+            m.face(c, chain[j], chain[j + 1], GB, cos_psi, o, [(1, 1)])
+        loop += chain
+        # Mirror arc on plane v from p_end to the next wall's start (next wall is u).
+        nxt = corners[(idx + 1) % 3][3]
+        loop += arc(m, p_end, nxt, o, r0, n, {v + 1})
+    patch(m, loop, o, r0, rings, FREE1, 1.0, [(1, 1)], o)
+    return m
+
+
+def build_sc_closed(s, psi_deg, n=3, rings=3):
+    """1/8 grain filling the cube but for a pore at the corner (s/2, s/2, s/2); the GB facets meet
+    along the cube edges (junction lines)."""
+    m = Mesh("sc", "closed_pores", s, psi_deg)
+    sc_cell(m)
+    h = s / 2
+    o = [0.0, 0.0, 0.0]
+    corner = [h, h, h]
+    rho = 0.5 * h  # starting pore radius around the corner
+    cos_psi = math.cos(math.radians(psi_deg))
+    # Pore points on the three cube edges through the corner: edge along axis k.
+    edge_pt = {}
+    for k in range(3):
+        p = [h, h, h]; p[k] = h - rho
+        cons = {j + 4 for j in range(3) if j != k}
+        edge_pt[k] = (p, m.vertex(p, cons))
+    loop = []
+    wall_chain = {}
+    for w in range(3):  # contact arc on wall w from the edge along axis u to the edge along v
+        u, v = (w + 1) % 3, (w + 2) % 3
+        (pu, iu), (pv, iv) = edge_pt[u], edge_pt[v]
+        mid = arc(m, pu, pv, corner, rho, n, {w + 4})
+        wall_chain[w] = [iu] + mid + [iv]
+        loop += [iu] + mid
+    patch(m, loop, corner, rho, rings, FREE1, 1.0, [(1, 1)], o)
+    for w in range(3):
+        u, v = (w + 1) % 3, (w + 2) % 3
+        # Wall w face: corners on the mirrors; fan from the corner on both mirrors u, v.
+        base = [0.0] * 3; base[w] = h
+        ib = m.vertex(base, {w + 4, u + 1, v + 1})
+        pu_end = [0.0] * 3; pu_end[w] = h; pu_end[u] = h  # on wall w, wall u, mirror v
+        pv_end = [0.0] * 3; pv_end[w] = h; pv_end[v] = h
+        iu_end = shared_vertex(m, pu_end, {w + 4, u + 4, v + 1})
+        iv_end = shared_vertex(m, pv_end, {w + 4, v + 4, u + 1})
+        # wall_chain[w] starts on the edge along axis u (walls w, v): next to the corner on
+        # walls w, v; it ends next to the corner on walls w, u.
+        chain = [iv_end] + wall_chain[w] + [iu_end]
+        for j in range(len(chain) - 1):
+            m.face(ib, chain[j], chain[j + 1], GB, cos_psi, o, [(1, 1)])
+    return m
+
+
+def shared_vertex(mesh, p, cons):
+    for i, (x, y, z, c) in enumerate(mesh.verts):
+        if abs(x - p[0]) + abs(y - p[1]) + abs(z - p[2]) < 1e-12:
+            return i
+    return mesh.vertex(p, cons)
+
+
+def build_bcc(s, psi_deg, n=6, rings=2):
+    """Two-grain cube [0, h]^3, h = s/sqrt(3): 1/8 of the grain at the origin (body 1) and 1/8 of
+    its (111) neighbour (body 2), one shared flat GB facet on x + y + z = 3h/2."""
+    m = Mesh("bcc", "open_pores", s, psi_deg)
+    h = s / math.sqrt(3)
+    for k, c in enumerate("xyz"):
+        m.constraints[k + 1] = (f"{c} = 0", None)
+    # Mirror planes x, y = h are vertical: no volume term. Body 2's face on z = h adds h * area
+    # to the default volume integral (z dx dy); the content integral supplies it from the edges.
+    m.constraints[4] = ("x = ss/sqrt(3)", None)
+    m.constraints[5] = ("y = ss/sqrt(3)", None)
+    m.constraints[6] = ("z = ss/sqrt(3)", ("0", "-(ss/sqrt(3))*(x - ss/sqrt(3))", "0"))
+    m.constraints[7] = ("x + y + z = ss*sqrt(3)/2", None)
+    m.bodies[1] = (math.pi / 6, [])
+    m.bodies[2] = (math.pi / 6, [])
+    # The 3-fold symmetric state is a saddle of this cell: the contact slides along the GB plane
+    # toward a hexagon edge and one grain stretches (measured at s = 1.9: Hessian index 2, energy
+    # -1.7 %, whichever way the mesh tips it). Holding the first moments about the (111) axis of
+    # the GB and of each free surface at zero removes those modes; the multipliers are reported.
+    m.quantities = {f"m{c}{j}": (f, (c,)) for c in (FREE1, GB, FREE2)
+                    for j, f in enumerate(("x - y", "y - z"))}
+    r0 = 1.0
+    g = [1 / math.sqrt(3)] * 3
+    c_mid = [h / 2] * 3
+    a = math.sqrt(r0 * r0 - s * s / 4)
+    e1 = [2 / math.sqrt(6), -1 / math.sqrt(6), -1 / math.sqrt(6)]  # the x axis seen along g
+    e2 = cross(g, e1)
+    az = [2 * math.pi * j / n for j in range(n)]  # n divisible by 6: both grains' corners included
+    inner = [m.vertex([c_mid[k] + a * (math.cos(p) * e1[k] + math.sin(p) * e2[k]) for k in range(3)],
+                      {7}) for p in az]
+    cos_psi = math.cos(math.radians(psi_deg))
+    ic = m.vertex(c_mid, {7})
+    for j in range(n):
+        m.face(ic, inner[j], inner[(j + 1) % n], GB, 2 * cos_psi, [0.0, 0.0, 0.0], [(1, 1), (2, -1)])
+    corner2 = [h, h, h]
+    for body, centre, sign, colour in ((1, [0.0, 0.0, 0.0], 1, FREE1), (2, corner2, -1, FREE2)):
+        outer = []
+        for p in az:
+            d_perp = [math.cos(p) * e1[k] + math.sin(p) * e2[k] for k in range(3)]
+            gs = [sign * g[k] for k in range(3)]
+            lo, hi = 0.0, math.pi / 2  # bisect the polar angle where the smallest coordinate is 0
+            for _ in range(80):
+                b = 0.5 * (lo + hi)
+                d = [math.cos(b) * gs[k] + math.sin(b) * d_perp[k] for k in range(3)]
+                (lo, hi) = (b, hi) if min(sign * d[k] for k in range(3)) > 0 else (lo, b)
+            d = [math.cos(lo) * gs[k] + math.sin(lo) * d_perp[k] for k in range(3)]
+            q = [centre[k] + r0 * d[k] for k in range(3)]
+            cons = set()
+            for k in range(3):
+                if abs(sign * d[k]) < 1e-9:
+                    q[k] = centre[k]
+                    cons.add(k + 1 if body == 1 else k + 4)
+            outer.append(m.vertex(q, cons))
+        # Both bodies share the contact line; seen from either centre, inner[i] lies at azimuth az[i].
+        ring_in = inner
+        rings_pts = [ring_in]
+        for j in range(1, rings):
+            lam = j / rings
+            rings_pts.append([m.vertex(on_sphere([(1 - lam) * m.verts[ring_in[i]][k] +
+                                                  lam * m.verts[outer[i]][k] for k in range(3)],
+                                                 centre, r0)) for i in range(n)])
+        rings_pts.append(outer)
+        for ra, rb in zip(rings_pts, rings_pts[1:]):
+            for i in range(n):
+                p, q2, r_, t = ra[i], ra[(i + 1) % n], rb[(i + 1) % n], rb[i]
+                m.face(p, q2, r_, colour, 1.0, centre, [(body, 1)])
+                m.face(p, r_, t, colour, 1.0, centre, [(body, 1)])
+    return m
+
+
+BUILDERS = {("sc", "open_pores"): build_sc_open, ("sc", "closed_pores"): build_sc_closed,
+            ("bcc", "open_pores"): build_bcc}

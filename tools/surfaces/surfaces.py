@@ -1,0 +1,400 @@
+#!/usr/bin/env python3
+"""Equilibrium pore surfaces of equal grains by Surface Evolver: X(s), F_hat(s) for the sc (Z = 6)
+open- and closed-pore branches and the bcc (Z = 8) branch at a half dihedral angle psi.
+
+    python3 tools/surfaces/surfaces.py table --psi 60 --out solver/data/psi60.csv [--refine 4] [--jobs 2]
+    python3 tools/surfaces/surfaces.py point --lattice bcc --s 1.9 --psi 60 [--refine 3]
+    python3 tools/surfaces/surfaces.py refinement --psi 60 --out FILE.csv   (levels L-1, L, L+1)
+    python3 tools/surfaces/surfaces.py compare NEW.csv REF.csv              (max deviation on trusted rows)
+
+Method and limits: docs/surfaces.md (after ../shared/docs/SURFACES-METHOD.md). Python standard
+library and the Debian package evolver-nox only.
+"""
+import argparse
+import concurrent.futures
+import csv
+import datetime
+import math
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import evolver_models as em  # noqa: E402
+
+EVOLVER = os.environ.get("SINTER_EVOLVER", "evolver-nox-d")
+DELTA = 0.002        # energy derivative step in s
+AGREE = 0.01         # the two force estimates agree within 1 %: trusted, and F_hat is their mean
+VOL_STEP = 1e-3     # relative volume step of the bcc pressure
+CONVERGED = 1e-6     # re-minimising after the +-delta excursions changes E by less than this
+
+COLUMNS = ["lattice", "Z", "psi_deg", "s", "branch", "X", "Fhat", "Fhat_force_balance",
+           "Fhat_energy", "rel_disagreement", "trusted", "f_lattice", "f_bcc",
+           "refine", "vertices", "energy_rechange", "sym_multiplier", "topology_ok", "evolver",
+           "generated"]
+
+
+def minimise(steps):
+    # Gradient steps, then Newton line searches (hessian_seek never raises the energy) until the
+    # energy changes by less than 1e-10 per round (at most 40 rounds).
+    return (f"g {steps}; ee := total_energy; kk := 0; do {{ g 5; hessian_seek; de := ee - total_energy; "
+            f"ee := total_energy; kk += 1 }} while (abs(de) > 1e-10 and kk < 40);")
+
+
+def script(mesh, refine):
+    out = ["g 30;"]
+    for _ in range(refine):
+        out += ["r;", "g 20;", "u;", "V;", "g 20;", "u;"]
+    out += [minimise(50), minimise(20)]
+    body_p = " ".join(f'printf "P{b} %.15g\\n", body[{b}].pressure;' for b in sorted(mesh.bodies))
+    out += ['printf "E0 %.15g\\n", total_energy;', body_p,
+            'printf "NV %d\\n", vertex_count;',
+            'foreach vertex vv do printf "V %d %.15g %.15g %.15g\\n", vv.id, vv.x, vv.y, vv.z;',
+            'foreach facet ff do printf "F %d %d %d %d\\n", ff.color, ff.vertex[1].id, '
+            'ff.vertex[2].id, ff.vertex[3].id;']
+    if mesh.quantities:
+        out += [f'printf "Q {q} %.6g\\n", {q}.pressure;' for q in sorted(mesh.quantities)]
+    s0 = repr(mesh.s)
+    for tag, val in (("EP", f"{s0} + {DELTA}"), ("EM", f"{s0} - {DELTA}"), ("EB", s0)):
+        out += [f"ss := {val};", minimise(20), f'printf "{tag} %.15g\\n", total_energy;']
+    if mesh.lattice == "bcc":
+        # Evolver's multiplier pressures scatter by ~10 % on this two-body cell; the mean pressure
+        # is measured instead as dE/dV with both volumes changed by +-VOL_STEP (relative).
+        for tag, f in (("VP", 1 + VOL_STEP), ("VM", 1 - VOL_STEP)):
+            out += [" ".join(f"body[{b}].target := {v!r}*{f!r};" for b, (v, _) in mesh.bodies.items()),
+                    minimise(20), f'printf "{tag} %.15g\\n", total_energy;']
+    out.append("q")
+    return "\n".join(out) + "\n"
+
+
+def run_evolver(mesh, refine):
+    with tempfile.TemporaryDirectory(prefix="sinter-se-") as tmp:
+        fe, cmd = os.path.join(tmp, "cell.fe"), os.path.join(tmp, "run.cmd")
+        with open(fe, "w") as f:
+            f.write(mesh.datafile())
+        with open(cmd, "w") as f:
+            f.write(script(mesh, refine))
+        p = subprocess.run([EVOLVER, "-x", "-f", cmd, fe], capture_output=True, text=True,
+                           stdin=subprocess.DEVNULL, timeout=3600)
+    if p.returncode != 0 and "E0 " not in p.stdout:
+        raise RuntimeError(f"{EVOLVER} failed on {mesh.lattice}/{mesh.branch} s = {mesh.s}:\n"
+                           + p.stdout[-2000:] + p.stderr[-2000:])
+    return p.stdout
+
+
+def evolver_version():
+    p = subprocess.run([EVOLVER, "-V"], capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    m = re.search(r"Version ([^,]+)", p.stdout + p.stderr)
+    return m.group(1).strip() if m else "unknown"
+
+
+def number(text):
+    try:
+        return float(text)
+    except ValueError:  # Evolver prints "(NaN)" for a lost state
+        return math.nan
+
+
+def parse(text):
+    vals, verts, faces = {}, {}, []
+    for line in text.splitlines():
+        line = line.replace("Enter command: ", "")
+        tok = line.split()
+        if not tok:
+            continue
+        if tok[0] == "V" and len(tok) == 5:
+            verts[int(tok[1])] = tuple(map(number, tok[2:]))
+        elif tok[0] == "F" and len(tok) == 5:
+            faces.append(tuple(map(int, tok[1:])))
+        elif tok[0] in ("E0", "EP", "EM", "EB", "P1", "P2", "NV", "VP", "VM") and len(tok) == 2:
+            vals[tok[0]] = number(tok[1])
+        elif tok[0] == "Q" and len(tok) == 3:  # multipliers of the symmetry constraints
+            vals["Q"] = max(vals.get("Q", 0.0), abs(number(tok[2])))
+    return vals, verts, faces
+
+
+def norm(a):
+    return math.sqrt(em.dot(a, a))
+
+
+def geometry(mesh, verts, faces):
+    """GB area, contact-line data and junction lengths per contact, from the final mesh."""
+    gb_area, edge_faces = {}, {}
+    for colour, a, b, c in faces:
+        pa, pb, pc = verts[a], verts[b], verts[c]
+        n = em.cross(em.sub(pb, pa), em.sub(pc, pa))
+        if colour == em.GB:
+            key = wall_of(mesh, n)
+            gb_area[key] = gb_area.get(key, 0.0) + 0.5 * norm(n)
+        for e, third in (((a, b), c), ((b, c), a), ((c, a), b)):
+            edge_faces.setdefault(tuple(sorted(e)), []).append((colour, third, key_or_none(mesh, colour, n)))
+    line = {}      # per contact: list of (length, edge, [(colour, third vertex)])
+    junction = {}  # per contact: junction-line length (sc closed pores)
+    for e, fl in edge_faces.items():
+        gbs = [f for f in fl if f[0] == em.GB]
+        free = [f for f in fl if f[0] != em.GB]
+        length = norm(em.sub(verts[e[0]], verts[e[1]]))
+        if gbs and free:
+            line.setdefault(gbs[0][2], []).append((length, e, free))
+        elif len(gbs) == 2 and gbs[0][2] != gbs[1][2]:
+            for g in gbs:
+                junction[g[2]] = junction.get(g[2], 0.0) + length
+    return gb_area, line, junction
+
+
+def wall_of(mesh, n):
+    if mesh.lattice == "bcc":
+        return "gb"
+    return "xyz"[max(range(3), key=lambda k: abs(n[k]))]
+
+
+def key_or_none(mesh, colour, n):
+    return wall_of(mesh, n) if colour == em.GB else None
+
+
+def force_balance(mesh, vals, verts, gb_area, line, junction):
+    """F_hat from -P A + line force (+ junction tension), per contact of the full grain."""
+    psi = math.radians(mesh.psi)
+    if mesh.lattice == "sc":
+        # The octant holds a quarter of each of the three contacts on its walls.
+        out = []
+        for w in "xyz":
+            A = 4 * gb_area.get(w, 0.0)
+            L = 4 * sum(l for l, _, _ in line.get(w, []))
+            J = 4 * junction.get(w, 0.0)
+            out.append(-vals["P1"] * A + L * math.sin(psi) + math.cos(psi) * J)
+        return sum(out) / 3, 4 * sum(gb_area.values()) / 3
+    # bcc: the flat GB is shared by two grains that meet it at psi1 != psi2; cos psi1 + cos psi2 =
+    # 2 cos psi holds exactly, so only their measured difference enters (the mesh bias cancels).
+    A = gb_area["gb"]
+    g = [1 / math.sqrt(3)] * 3
+    c_mid = [mesh.s / (2 * math.sqrt(3))] * 3
+    F = 0.0
+    for length, (i, j), free in line["gb"]:
+        p, q = verts[i], verts[j]
+        e = em.sub(q, p)
+        e = [x / norm(e) for x in e]
+        u = em.cross(g, e)
+        mid = [(p[k] + q[k]) / 2 for k in range(3)]
+        if em.dot(u, em.sub(mid, c_mid)) < 0:
+            u = [-x for x in u]
+        ang = {}
+        for colour, third, _ in free:
+            t = em.sub(verts[third], p)
+            t = em.sub(t, [em.dot(t, e) * x for x in e])
+            t = [x / norm(t) for x in t]
+            ang[colour] = math.acos(max(-1.0, min(1.0, em.dot(t, u))))
+        half = 0.5 * (ang[em.FREE1] - ang[em.FREE2])
+        m = math.acos(min(1.0, math.cos(psi) / math.cos(half)))
+        F += length * math.sin(m) * math.cos(half)
+    P = (vals["VP"] - vals["VM"]) / (2 * VOL_STEP * sum(v for v, _ in mesh.bodies.values()))
+    return F - P * A, A
+
+
+def topology_ok(mesh, verts, faces):
+    """The branch's topology still holds: checked on the GB vertices."""
+    h = mesh.s / 2 if mesh.lattice == "sc" else mesh.s / math.sqrt(3)
+    tol = 1e-6
+    gb_v = {v for colour, *vs in faces if colour == em.GB for v in vs}
+    if mesh.lattice == "bcc":
+        # Open pores: the contact stays inside the hexagon (off every cube face).
+        return all(min(verts[v]) > tol and max(verts[v]) < h - tol for v in gb_v)
+    on_two_walls = [v for v in gb_v if sum(abs(verts[v][k] - h) < tol for k in range(3)) >= 2]
+    if mesh.branch == "open_pores":
+        return not on_two_walls  # GB discs do not touch
+    # Closed pores: each junction line is longer than a few mesh edges, and no GB vertex reaches
+    # the cube corner (the pore exists).
+    return bool(on_two_walls) and all(
+        sum(abs(verts[v][k] - h) < tol for k in range(3)) < 3 for v in gb_v)
+
+
+def compute_point(lattice, branch, s, psi, refine):
+    mesh = em.BUILDERS[(lattice, branch)](s, psi)
+    text = run_evolver(mesh, refine)
+    vals, verts, faces = parse(text)
+    row = {"lattice": lattice, "Z": 6 if lattice == "sc" else 8, "psi_deg": f"{psi:.1f}",
+           "s": f"{s:.4f}", "branch": branch, "refine": refine, "vertices": len(verts)}
+    f_sc, f_bcc = 1 - (4 * math.pi / 3) / s ** 3, 1 - math.pi * math.sqrt(3) / s ** 3
+    row["f_lattice"] = f"{f_sc if lattice == 'sc' else f_bcc:.5f}"
+    row["f_bcc"] = f"{f_bcc:.5f}"
+    needed = ["E0", "EP", "EM", "EB", "P1"] + (["P2", "VP", "VM"] if lattice == "bcc" else [])
+    finite = (all(k in vals and math.isfinite(vals[k]) for k in needed) and faces and
+              all(math.isfinite(c) for p in verts.values() for c in p))
+    if not finite:
+        row.update(X="", Fhat="", Fhat_force_balance="", Fhat_energy="", rel_disagreement="",
+                   trusted=0, energy_rechange="", sym_multiplier="", topology_ok=0)
+        return row
+    gb_area, line, junction = geometry(mesh, verts, faces)
+    F_fb, A = force_balance(mesh, vals, verts, gb_area, line, junction)
+    # Energy per contact: sc E_grain = 8 E_octant over 6 half contacts; bcc one GB per cube.
+    per = 8 / 3 if lattice == "sc" else 1.0
+    F_E = per * (vals["EP"] - vals["EM"]) / (2 * DELTA)
+    dis = abs(F_fb - F_E) / abs(F_E)
+    rechange = abs(vals["EB"] - vals["E0"])
+    sym = vals.get("Q", 0.0)
+    topo = topology_ok(mesh, verts, faces)
+    trusted = topo and rechange < CONVERGED and dis < AGREE
+    row.update(X=f"{math.sqrt(A / math.pi):.5f}",
+               Fhat=f"{(0.5 * (F_fb + F_E) if dis < AGREE else F_E):.5f}",
+               Fhat_force_balance=f"{F_fb:.5f}", Fhat_energy=f"{F_E:.5f}",
+               rel_disagreement=f"{dis:.5f}", trusted=int(trusted),
+               energy_rechange=f"{rechange:.2e}", sym_multiplier=f"{sym:.1e}",
+               topology_ok=int(topo))
+    return row
+
+
+def grid(lo, hi, step):
+    n = int(round((hi - lo) / step))
+    return [round(lo + k * step, 4) for k in range(n + 1)]
+
+
+# Default grid per branch: the ranges where psi = 60 found each topology, widened by a few
+# points so that other angles find their own ends (rows outside a branch's topology are kept,
+# untrusted, as in psi60.csv).
+DEFAULT_GRID = {("sc", "closed_pores"): (1.65, 1.75), ("sc", "open_pores"): (1.70, 2.05),
+                ("bcc", "open_pores"): (1.79, 2.06)}
+
+
+def table(psi, refine, jobs, points=None, step=0.01):
+    tasks = []
+    for key, (lo, hi) in DEFAULT_GRID.items():
+        ss = points.get(key, []) if points is not None else grid(lo, hi, step)
+        tasks += [(key[0], key[1], s, psi, refine) for s in ss]
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%MZ")
+    version = evolver_version()
+    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as ex:
+        rows = list(ex.map(compute_point_args, tasks))
+    for r in rows:
+        r["evolver"], r["generated"] = version, stamp
+    order = {("sc", "closed_pores"): 0, ("sc", "open_pores"): 1, ("bcc", "open_pores"): 2}
+    rows.sort(key=lambda r: (order[(r["lattice"], r["branch"])], float(r["s"])))
+    return rows
+
+
+def compute_point_args(t):
+    return compute_point(*t)
+
+
+def write_csv(rows, path):
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+
+
+def write_refinement(rows, levels, path):
+    """One line per (point, level); err_* is the change to the next finer level (the
+    discretisation error of that level), empty for the finest."""
+    by = {}
+    for r in rows:
+        by.setdefault((r["lattice"], r["branch"], r["s"]), {})[r["refine"]] = r
+    cols = ["lattice", "branch", "s", "refine", "vertices", "X", "Fhat_energy",
+            "Fhat_force_balance", "rel_disagreement", "trusted", "err_X", "err_Fhat_energy"]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(cols)
+        for key, lv in by.items():
+            for L in levels:
+                r, nxt = lv[L], lv.get(L + 1)
+                err = ["", ""]
+                if nxt and r["X"] and nxt["X"]:
+                    err = [f"{abs(float(r[c]) / float(nxt[c]) - 1):.2e}" for c in ("X", "Fhat_energy")]
+                w.writerow([*key, L, r["vertices"], r["X"], r["Fhat_energy"],
+                            r["Fhat_force_balance"], r["rel_disagreement"], r["trusted"], *err])
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def compare(new_rows, ref_rows, cols=("X", "Fhat")):
+    """Relative deviation of new from ref on the rows trusted in ref (matched by lattice, branch, s)."""
+    ref = {(r["lattice"], r["branch"], f"{float(r['s']):.4f}"): r for r in ref_rows}
+    out = []
+    for r in new_rows:
+        k = (r["lattice"], r["branch"], f"{float(r['s']):.4f}")
+        if k not in ref or ref[k]["trusted"] != "1":
+            continue
+        dev = {}
+        for c in cols:
+            try:
+                dev[c] = abs(float(r[c]) - float(ref[k][c])) / abs(float(ref[k][c]))
+            except ValueError:
+                dev[c] = math.inf
+        out.append((k, dev, r["trusted"]))
+    return out
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    t = sub.add_parser("table")
+    t.add_argument("--psi", type=float, required=True)
+    t.add_argument("--refine", type=int, default=4)
+    t.add_argument("--jobs", type=int, default=2)
+    t.add_argument("--step", type=float, default=0.01)
+    t.add_argument("--like", help="take the s values of this CSV (e.g. the shipped psi60.csv)")
+    t.add_argument("--only", help="lattice/branch,... to compute (default all three)")
+    t.add_argument("--out", required=True)
+    p = sub.add_parser("point")
+    p.add_argument("--lattice", choices=["sc", "bcc"], required=True)
+    p.add_argument("--branch", default="open_pores", choices=["open_pores", "closed_pores"])
+    p.add_argument("--s", type=float, required=True)
+    p.add_argument("--psi", type=float, default=60)
+    p.add_argument("--refine", type=int, default=3)
+    f = sub.add_parser("refinement")
+    f.add_argument("--psi", type=float, default=60)
+    f.add_argument("--levels", default="2,3,4")
+    f.add_argument("--points", required=True,
+                   help="lattice/branch/s,... e.g. sc/open_pores/1.9,sc/closed_pores/1.69")
+    f.add_argument("--jobs", type=int, default=2)
+    f.add_argument("--out", required=True)
+    c = sub.add_parser("compare")
+    c.add_argument("new")
+    c.add_argument("ref")
+    a = ap.parse_args(argv)
+    if a.cmd == "point":
+        row = compute_point(a.lattice, a.branch, a.s, a.psi, a.refine)
+        print(",".join(COLUMNS[:-2]))
+        print(",".join(str(row.get(k, "")) for k in COLUMNS[:-2]))
+        return 0
+    if a.cmd == "table":
+        if not (0 < a.psi < 90):
+            raise SystemExit(f"--psi {a.psi}: the half dihedral angle must lie in (0, 90) degrees")
+        points = None
+        if a.like:
+            points = {}
+            for r in read_csv(a.like):
+                points.setdefault((r["lattice"], r["branch"]), []).append(float(r["s"]))
+        if a.only:
+            keep = {tuple(k.split("/")) for k in a.only.split(",")}
+            points = {k: v for k, v in (points or {k: grid(*r, a.step) for k, r in DEFAULT_GRID.items()}).items()
+                      if k in keep}
+        rows = table(a.psi, a.refine, a.jobs, points, a.step)
+        write_csv(rows, a.out)
+        print(f"wrote {len(rows)} rows to {a.out}")
+        return 0
+    if a.cmd == "refinement":
+        levels = [int(x) for x in a.levels.split(",")]
+        pts = [p.split("/") for p in a.points.split(",")]
+        tasks = [(lat, br, float(sv), a.psi, L) for lat, br, sv in pts for L in levels]
+        with concurrent.futures.ProcessPoolExecutor(max_workers=a.jobs) as ex:
+            rows = list(ex.map(compute_point_args, tasks))
+        write_refinement(rows, levels, a.out)
+        print(open(a.out).read())
+        return 0
+    if a.cmd == "compare":
+        res = compare(read_csv(a.new), read_csv(a.ref))
+        worst = {c: max((d[c] for _, d, _ in res), default=0.0) for c in ("X", "Fhat")}
+        for k, d, tr in res:
+            print(f"{k[0]:4s} {k[1]:13s} s={k[2]}  dX={d['X']:.2e}  dF={d['Fhat']:.2e}  trusted_new={tr}")
+        print(f"rows {len(res)}  max dX {worst['X']:.3e}  max dFhat {worst['Fhat']:.3e}")
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

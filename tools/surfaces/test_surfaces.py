@@ -1,0 +1,52 @@
+#!/usr/bin/env python3
+"""Coarse, fast check of the generator (CTest: surfaces.coarse_psi60): two sc cells at two mesh
+refinements against the shipped psi60.csv (refinement 4). About 10-20 s of CPU."""
+import os
+import shutil
+import sys
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import surfaces  # noqa: E402
+
+SHIPPED = os.path.join(HERE, "..", "..", "solver", "data", "psi60.csv")
+# The issue's acceptance bound for a regenerated table; refinement 2 is within 0.04 % of the
+# shipped values at these points (docs/surfaces.md, refinement study).
+TOL = 0.003
+
+
+class CoarsePsi60(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        if shutil.which(surfaces.EVOLVER) is None:
+            raise RuntimeError(f"{surfaces.EVOLVER} not found: install the Debian package evolver-nox "
+                               "(tools/install-deps.sh does)")
+        cls.ref = {(r["lattice"], r["branch"], r["s"]): r for r in surfaces.read_csv(SHIPPED)}
+
+    def check(self, lattice, branch, s):
+        row = surfaces.compute_point(lattice, branch, s, 60.0, 2)
+        ref = self.ref[(lattice, branch, f"{s:.4f}")]
+        self.assertEqual(ref["trusted"], "1")
+        self.assertEqual(row["topology_ok"], 1, row)
+        # The two force estimates are independent: they must agree as on trusted rows.
+        self.assertLess(float(row["rel_disagreement"]), surfaces.AGREE, row)
+        for col in ("X", "Fhat"):
+            dev = abs(float(row[col]) / float(ref[col]) - 1)
+            self.assertLess(dev, TOL, f"{lattice}/{branch} s = {s}: {col} {row[col]} vs shipped {ref[col]}")
+
+    def test_sc_open_pores(self):
+        self.check("sc", "open_pores", 1.90)
+
+    def test_sc_closed_pores(self):
+        self.check("sc", "closed_pores", 1.69)
+
+    def test_compare_matches_rows_by_s(self):
+        rows = [dict(r) for r in surfaces.read_csv(SHIPPED)]
+        rows[5]["Fhat"] = f"{float(rows[5]['Fhat']) * 1.01:.5f}"
+        worst = max(d["Fhat"] for _, d, _ in surfaces.compare(rows, surfaces.read_csv(SHIPPED)))
+        self.assertAlmostEqual(worst, 0.01, delta=2e-5)
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
