@@ -2,6 +2,7 @@
 // jump, extrapolation, out-of-range flag), size mappings and tangential laws.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -162,4 +163,20 @@ TEST(ContactLaw, VariantsAndOptions) {
   const ContactLaw law = ContactLaw::at(m, o, t, 1500, 6);
   EXPECT_FALSE(law.evaluate(R, R, 1.75 * R, 6, 6).out_of_range);
   EXPECT_TRUE(law.evaluate(R, R, 1.75 * R, 7, 7).out_of_range);
+}
+
+TEST(Tables, ShippedAnglesAreTheFilesAndOthersAreRefusedByName) {
+  const auto angles = shipped_dihedral_angles();
+  ASSERT_FALSE(angles.empty());
+  EXPECT_NE(std::find(angles.begin(), angles.end(), 60.0), angles.end());
+  EXPECT_EQ(shipped_equilibrium_surfaces(60).psi_deg, 60);
+  try {
+    shipped_table_path(52.5);
+    FAIL() << "52.5 degrees has no table";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("material.dihedral_psi_deg = 52.5"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("shipped: 60"), std::string::npos) << msg;
+  }
+  EXPECT_THROW(shipped_equilibrium_surfaces(52.5), InputError);
 }

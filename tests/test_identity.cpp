@@ -41,10 +41,10 @@ TEST(CanonicalJson, IndependentOfKeyOrderAndWhitespace) {
 
 TEST(CanonicalJson, OneAndOnePointZeroAreOneValue) {
   EXPECT_EQ(canonical_json(json::parse("[1, 1.0, 1e0, 10E-1]")), "[1,1,1,1]");
-  EXPECT_EQ(run_identity(json::parse(R"({"x": 1})"), "p", "1"),
-            run_identity(json::parse(R"({"x": 1.0})"), "p", "1"));
-  EXPECT_NE(run_identity(json::parse(R"({"x": 1})"), "p", "1"),
-            run_identity(json::parse(R"({"x": 1.0000000000000002})"), "p", "1"));
+  EXPECT_EQ(run_identity(json::parse(R"({"x": 1})"), "p", "t", "1"),
+            run_identity(json::parse(R"({"x": 1.0})"), "p", "t", "1"));
+  EXPECT_NE(run_identity(json::parse(R"({"x": 1})"), "p", "t", "1"),
+            run_identity(json::parse(R"({"x": 1.0000000000000002})"), "p", "t", "1"));
 }
 
 TEST(CanonicalJson, RefusesIntegersThatAreNotDoubles) {
@@ -57,24 +57,25 @@ TEST(RunIdentity, MatchesGoldenIds) {
   const json& p = g["packing"];
   EXPECT_EQ(packing_identity(p["params"], p["generator_version"]), p["id"].get<std::string>());
   const json& r = g["run"];
-  EXPECT_EQ(run_identity(r["params"], r["packing_id"], r["model_version"]),
+  EXPECT_EQ(run_identity(r["params"], r["packing_id"], r["tables_sha256"], r["model_version"]),
             r["id"].get<std::string>());
   const json& s = g["seed"];
   EXPECT_EQ(derive_seed(s["base_seed"], s["setup"], s["z0"], s["replicate"]),
             s["seed"].get<std::uint64_t>());
 }
 
-TEST(RunIdentity, DependsOnPackingModelVersionAndEveryValueButThreads) {
+TEST(RunIdentity, DependsOnPackingTablesModelVersionAndEveryValueButThreads) {
   json params = to_json(sinter::SimulationParams{});
-  const std::string id = run_identity(params, "pack", "1");
-  EXPECT_NE(id, run_identity(params, "pack2", "1"));
-  EXPECT_NE(id, run_identity(params, "pack", "2"));
+  const std::string id = run_identity(params, "pack", "t", "1");
+  EXPECT_NE(id, run_identity(params, "pack2", "t", "1"));
+  EXPECT_NE(id, run_identity(params, "pack", "t2", "1"));
+  EXPECT_NE(id, run_identity(params, "pack", "t", "2"));
   json changed = params;
   changed["quasi_static"]["max_step_strain"] = 3e-4;
-  EXPECT_NE(id, run_identity(changed, "pack", "1"));
+  EXPECT_NE(id, run_identity(changed, "pack", "t", "1"));
   json threads = params;
   threads["threads"] = 2;  // an execution setting: same run
-  EXPECT_EQ(id, run_identity(threads, "pack", "1"));
+  EXPECT_EQ(id, run_identity(threads, "pack", "t", "1"));
   json pk = to_json(sinter::PackingParams{});
   json pk_threads = pk;
   pk_threads["threads"] = 8;

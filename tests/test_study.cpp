@@ -276,6 +276,12 @@ TEST(StudyErrors, EachClassOfBadInputNamesFileAndPointer) {
         "green density 0.6 of setup b"}},
       {"schema: missing z0 axis", patched([](ojson& d) { d["axes"].erase("z0"); }),
        {"mini.json: /axes: expected the required key \"z0\", got an object without it"}},
+      {"unshipped dihedral angle",
+       patched([](ojson& d) { d["base"]["material"]["dihedral_psi_deg"] = 45; }),
+       {"/material/dihedral_psi_deg (resolved parameters)",
+        "material.dihedral_psi_deg = 45: no equilibrium-surface table ships", "(shipped: 60 degrees"}},
+      {"unreadable table", patched([](ojson& d) { d["base"]["model"]["table_path"] = "/nonexistent.csv"; }),
+       {"/model/table_path (resolved parameters)", "cannot read the equilibrium-surface table"}},
       {"schema: bad name", patched([](ojson& d) { d["name"] = "a b"; }),
        {"mini.json: /name: expected what study.schema.json allows"}},
   };
@@ -285,6 +291,27 @@ TEST(StudyErrors, EachClassOfBadInputNamesFileAndPointer) {
     for (const auto& part : c.parts)
       EXPECT_NE(msg.find(part), std::string::npos) << c.what << "\n -> " << msg;
   }
+}
+
+TEST(Study, TableContentIsPartOfTheRunIdentity) {
+  // Same parameters, same table path; one digit of the table changed: every run is new.
+  const std::string path = testing::TempDir() + "/sinter_table_identity.csv";
+  std::ifstream in(std::string(SINTER_DATA_DIR) + "/psi60.csv");
+  std::stringstream table;
+  table << in.rdbuf();
+  std::ofstream(path) << table.str();
+  ojson doc = mini();
+  doc["base"]["model"]["table_path"] = path;
+  const auto before = run_ids(load(doc));
+  std::string edited = table.str();
+  const auto at = edited.find("0.42453");  // sc, s = 2.00: X
+  ASSERT_NE(at, std::string::npos);
+  edited.replace(at, 7, "0.42454");
+  std::ofstream(path) << edited;
+  const auto after = run_ids(load(doc));
+  EXPECT_EQ(before.size(), after.size());
+  for (const auto& id : after) EXPECT_EQ(before.count(id), 0u);
+  std::filesystem::remove(path);
 }
 
 TEST(StudyErrors, DuplicateKeysAreRejectedWithTheirPointer) {

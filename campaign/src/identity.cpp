@@ -3,7 +3,8 @@
 //  - every number is a double printed in its shortest round-trip form (std::to_chars), so
 //    1, 1.0 and 1e0 are one value; -0 is 0; integers beyond 2^53 are refused (not doubles);
 //  - id = SHA-256 hex of the canonical JSON of {"model_version" | "generator_version",
-//    "params" (resolved, execution-only keys removed), "packing" (run: the packing's id)}.
+//    "params" (resolved, execution-only keys removed), "packing" (run: the packing's id),
+//    "tables" (run: SHA-256 of the equilibrium-surface table file's bytes)}.
 #include <openssl/evp.h>
 
 #include <cmath>
@@ -100,9 +101,10 @@ std::string packing_identity(const nlohmann::json& packing_params,
 }
 
 std::string run_identity(const nlohmann::json& run_params, const std::string& packing_id,
-                         const std::string& model_version) {
+                         const std::string& tables_sha256, const std::string& model_version) {
   return sha256_hex(canonical_json({{"model_version", model_version},
                                     {"packing", packing_id},
+                                    {"tables", tables_sha256},
                                     {"params", without_execution_keys(run_params)}}));
 }
 

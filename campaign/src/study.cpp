@@ -7,6 +7,7 @@
 
 #include "json_reader.hpp"
 #include "sinter/campaign/study.hpp"
+#include "sinter/tables.hpp"
 #include "study_document.hpp"
 
 namespace sinter::campaign {
@@ -121,6 +122,29 @@ class StudyBuilder {
     long used = 0;
   };
   std::vector<Condition> exclusions_, overrides_;
+  std::map<std::string, std::string> table_sha_;  // table file -> SHA-256 of its bytes
+
+  // The equilibrium-surface table a run reads (model.table_path, else the shipped one of its
+  // dihedral angle) is part of its identity by content: an edited table is a different run.
+  const std::string& table_sha256(const SimulationParams& p, const std::string& run_where) {
+    std::string path = p.model.table_path;
+    if (path.empty()) {
+      try {
+        path = shipped_table_path(p.material.dihedral_psi_deg);
+      } catch (const InputError& e) {
+        throw JsonError(run_where, "/material/dihedral_psi_deg (resolved parameters)", e.what());
+      }
+    }
+    auto it = table_sha_.find(path);
+    if (it != table_sha_.end()) return it->second;
+    std::ifstream in(path, std::ios::binary);
+    if (!in)
+      throw JsonError(run_where, "/model/table_path (resolved parameters)",
+                      "cannot read the equilibrium-surface table " + path);
+    std::ostringstream bytes;
+    bytes << in.rdbuf();
+    return table_sha_[path] = sha256_hex(bytes.str());
+  }
 
   std::size_t replicate_axis() const { return axes_.size(); }  // pseudo-axis index
 
@@ -473,7 +497,7 @@ class StudyBuilder {
     run.params = to_json(p);
     run.packing.params = to_json(pp);
     run.packing.id = packing_identity(run.packing.params);
-    run.id = run_identity(run.params, run.packing.id);
+    run.id = run_identity(run.params, run.packing.id, table_sha256(p, run_where));
     if (auto it = run_index.find(run.id); it != run_index.end())
       fail(where_, "/axes",
            "runs with distinct parameters (check overrides that undo an axis)",

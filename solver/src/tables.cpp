@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -184,17 +185,68 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
   return out;
 }
 
+namespace {
+
+std::string data_dir() {
+  const char* env = std::getenv("SINTER_DATA_DIR");
+  return env ? env : SINTER_DATA_DIR;
+}
+
+std::string angle_text(double psi) {
+  std::ostringstream o;
+  o << psi;
+  return o.str();
+}
+
+}  // namespace
+
+std::vector<double> shipped_dihedral_angles() {
+  std::vector<double> out;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(data_dir(), ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() < 8 || name.rfind("psi", 0) != 0 || e.path().extension() != ".csv") continue;
+    const std::string num = name.substr(3, name.size() - 7);
+    try {
+      std::size_t used = 0;
+      const double v = std::stod(num, &used);
+      if (used == num.size() && angle_text(v) == num) out.push_back(v);
+    } catch (const std::logic_error&) {
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::string shipped_table_path(double psi_deg) {
+  const auto angles = shipped_dihedral_angles();
+  if (std::find(angles.begin(), angles.end(), psi_deg) == angles.end()) {
+    std::string list;
+    for (double a : angles) list += (list.empty() ? "" : ", ") + angle_text(a);
+    throw InputError("material.dihedral_psi_deg = " + angle_text(psi_deg) +
+                     ": no equilibrium-surface table ships for this half dihedral angle (shipped: " +
+                     (list.empty() ? "none" : list) + " degrees, in " + data_dir() +
+                     "). Values between shipped angles are refused, not interpolated (the error of "
+                     "interpolating is not measured); make a table with tools/surfaces/surfaces.py "
+                     "(docs/surfaces.md) and pass it as model.table_path.");
+  }
+  return data_dir() + "/psi" + angle_text(psi_deg) + ".csv";
+}
+
 const EquilibriumSurfaces& shipped_equilibrium_surfaces(double psi_deg) {
   static std::mutex m;
-  static std::unique_ptr<EquilibriumSurfaces> cached;
+  static std::map<double, std::unique_ptr<EquilibriumSurfaces>> cached;
   std::lock_guard<std::mutex> lock(m);
-  if (psi_deg != 60) throw InputError("only the psi = 60 degree equilibrium table ships");
-  if (!cached) {
-    const char* env = std::getenv("SINTER_DATA_DIR");
-    const std::string dir = env ? env : SINTER_DATA_DIR;
-    cached = std::make_unique<EquilibriumSurfaces>(load_equilibrium_surfaces(dir + "/psi60.csv"));
+  auto& slot = cached[psi_deg];
+  if (!slot) {
+    const std::string path = shipped_table_path(psi_deg);
+    auto t = std::make_unique<EquilibriumSurfaces>(load_equilibrium_surfaces(path));
+    if (t->psi_deg != psi_deg)
+      throw InputError(path + ": psi_deg column says " + angle_text(t->psi_deg) + ", file name says " +
+                       angle_text(psi_deg));
+    slot = std::move(t);
   }
-  return *cached;
+  return *slot;
 }
 
 }  // namespace sinter

@@ -94,7 +94,13 @@ struct EquilibriumSurfaces {
 // Loads psi60.csv-format data (header names columns; see solver/data/psi60-README.md).
 // Throws InputError naming the file and line on malformed data.
 EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path);
-// The shipped table for the dihedral angle (only 60 degrees ships); cached per process.
+// Half dihedral angles with a shipped table (files psi<angle>.csv in the data directory,
+// SINTER_DATA_DIR or the compiled-in one), ascending.
+std::vector<double> shipped_dihedral_angles();
+// Path of the shipped table for psi_deg; InputError listing the shipped angles if none ships
+// (no interpolation between angles: its error has not been measured).
+std::string shipped_table_path(double psi_deg);
+// The shipped table for the dihedral angle; cached per process and angle.
 const EquilibriumSurfaces& shipped_equilibrium_surfaces(double psi_deg = 60);
 
 // MODEL.md section 4: weight w(Z) with p(Z) = p6 + (p8 - p6) w(Z).

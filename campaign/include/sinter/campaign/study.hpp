@@ -69,7 +69,9 @@ std::string canonical_json(const nlohmann::json& j);
 std::string sha256_hex(const std::string& bytes);
 std::string packing_identity(const nlohmann::json& packing_params,
                              const std::string& generator_version = kPackingGeneratorVersion);
+// tables_sha256: SHA-256 of the equilibrium-surface table file the run reads.
 std::string run_identity(const nlohmann::json& run_params, const std::string& packing_id,
+                         const std::string& tables_sha256,
                          const std::string& model_version = SINTER_MODEL_VERSION);
 // Packing seed of (setup, z0, replicate) from the study's base seed: a hash, below 2^53.
 std::uint64_t derive_seed(std::uint64_t base_seed, const std::string& setup, double z0,
