@@ -16,6 +16,7 @@ struct LawOptions {
   std::vector<double> z{4, 6, 8, 10};
   double s_min = 1.60, s_max = 2.06;
   int points = 231;
+  double psi_deg = 60;
 };
 
 void run_law(const LawOptions& o) {
@@ -23,9 +24,10 @@ void run_law(const LawOptions& o) {
   if (o.points < 2) throw InputError("sinter law: --points must be at least 2");
   for (double z : o.z)
     if (!(z >= 0 && z <= 20)) throw InputError("sinter law: Z must be in [0, 20]");
-  const Material m;
+  Material m;
+  m.dihedral_psi_deg = o.psi_deg;
   ModelOptions opt;  // pair_mean with z_i = z_j = Z: the law's Z is Z itself
-  const auto& tables = shipped_equilibrium_surfaces();
+  const auto& tables = shipped_equilibrium_surfaces(o.psi_deg);
   const ContactLaw law = ContactLaw::at(m, opt, tables, 1500, 6);
   const double R = 1;  // X and Fhat are dimensionless; any radius gives the same numbers
   std::printf("z,s,porosity_bcc,weight,X,Fhat,out_of_range\n");
@@ -48,6 +50,7 @@ void register_law(CLI::App& app) {
   c->add_option("--s-min", o->s_min, "Smallest s = d/R");
   c->add_option("--s-max", o->s_max, "Largest s");
   c->add_option("--points", o->points, "Points per Z");
+  c->add_option("--psi", o->psi_deg, "Half dihedral angle in degrees (a shipped table)");
   c->callback([o] { run_law(*o); });
 }
 

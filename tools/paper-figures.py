@@ -21,6 +21,7 @@ import csv
 import json
 import math
 import os
+import re
 import sqlite3
 import subprocess
 import sys
@@ -161,9 +162,15 @@ def fig1c(db, runs, out_png, tmpdir):
     gnuplot(script + "unset multiplot\n", out_png)
 
 
-def fig2(sinter, out_png, tmpdir):
+def shipped_angles():
+    """Half dihedral angles with a shipped table (solver/data/psi<angle>.csv), ascending."""
+    data = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "solver", "data")
+    return sorted(float(m.group(1)) for m in (re.fullmatch(r"psi([0-9.]+)\.csv", f) for f in os.listdir(data)) if m)
+
+
+def fig2(sinter, out_png, tmpdir, psi=60.0):
     r = subprocess.run([sinter, "law", "--z", "4,6,8,10", "--s-min", "1.60", "--s-max", "2.06",
-                        "--points", "231"], capture_output=True, text=True)
+                        "--points", "231", "--psi", f"{psi:g}"], capture_output=True, text=True)
     if r.returncode != 0:
         die(f"{sinter} law failed: {r.stderr}")
     by_z = {}
@@ -182,7 +189,7 @@ def fig2(sinter, out_png, tmpdir):
             plots.append(f'"{path}" using 1:{col} with lines lw 2 lc rgb "{COLORS[k]}" title "Z = {z:g}"')
             plots.append(f'"{path}" using 1:($4 > 0 ? ${col} : 1/0) with points pt 7 ps 0.4 '
                          f'lc rgb "{COLORS[k]}" notitle')
-        script += f'set title "Fig. 2: {name} (dots: outside the trusted table range)" font ",10"\n' \
+        script += f'set title "Fig. 2, psi = {psi:g} deg: {name} (dots: outside the trusted table range)" font ",10"\n' \
                   f'set ylabel "{ylabel}"\nplot ' + ", ".join(plots) + "\n"
     gnuplot(script + "unset multiplot\n", out_png)
 
@@ -202,7 +209,8 @@ def main():
         o = lambda n: os.path.join(a.outdir, n)
         fig1b(db, runs, o("fig1b_initial_density_z.png"), tmp)
         fig1c(db, runs, o("fig1c_initial_z_hist.png"), tmp)
-        fig2(a.sinter, o("fig2_law.png"), tmp)
+        for psi in shipped_angles():  # fig2_law.png is psi = 60 degrees
+            fig2(a.sinter, o("fig2_law.png" if psi == 60 else f"fig2_law_psi{psi:g}.png"), tmp, psi)
         density_figure(db, runs, ["1", "2"], ["variable_z"], o("fig3a_density_setups12.png"), tmp,
                        "Densification, setups 1 (solid) and 2 (dashed), variable Z (Fig. 3a)", "density")
         density_figure(db, runs, ["3", "4"], ["variable_z"], o("fig3b_density_setups34.png"), tmp,
