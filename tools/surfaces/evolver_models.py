@@ -127,6 +127,14 @@ def arc(mesh, p0, p1, centre, r, n, cons):
     return ids
 
 
+def start_sphere(d):
+    """Contact radius and radius of the starting sphere cut at distance d from its centre: the
+    unit sphere's cut, but never a contact below 0.35 (near s = 2 the unit sphere barely reaches
+    the wall and a coarse mesh of a tiny contact tangles; the volume constraint fixes the size)."""
+    a = max(math.sqrt(max(1 - d * d, 0.0)), 0.35)
+    return a, math.sqrt(d * d + a * a)
+
+
 def sc_cell(mesh):
     # 1-3: mirror planes x, y, z = 0; 4-6: grain-boundary walls x, y, z = s/2.
     for k, c in enumerate("xyz"):
@@ -139,8 +147,8 @@ def build_sc_open(s, psi_deg, n=3, rings=3):
     """1/8 grain, three GB quarter discs on the walls, the free surface meeting all six planes."""
     m = Mesh("sc", "open_pores", s, psi_deg)
     sc_cell(m)
-    h, r0 = s / 2, 1.0
-    a = math.sqrt(r0 * r0 - h * h)
+    h = s / 2
+    a, r0 = start_sphere(h)
     o = [0.0, 0.0, 0.0]
     cos_psi = math.cos(math.radians(psi_deg))
     loop = []
@@ -239,10 +247,9 @@ def build_bcc(s, psi_deg, n=6, rings=2):
     # the GB and of each free surface at zero removes those modes; the multipliers are reported.
     m.quantities = {f"m{c}{j}": (f, (c,)) for c in (FREE1, GB, FREE2)
                     for j, f in enumerate(("x - y", "y - z"))}
-    r0 = 1.0
+    a, r0 = start_sphere(s / 2)
     g = [1 / math.sqrt(3)] * 3
     c_mid = [h / 2] * 3
-    a = math.sqrt(r0 * r0 - s * s / 4)
     e1 = [2 / math.sqrt(6), -1 / math.sqrt(6), -1 / math.sqrt(6)]  # the x axis seen along g
     e2 = cross(g, e1)
     az = [2 * math.pi * j / n for j in range(n)]  # n divisible by 6: both grains' corners included

@@ -257,24 +257,35 @@ DEFAULT_GRID = {("sc", "closed_pores"): (1.65, 1.75), ("sc", "open_pores"): (1.7
                 ("bcc", "open_pores"): (1.79, 2.06)}
 
 
-def table(psi, refine, jobs, points=None, step=0.01):
+def table(psi, refine, jobs, points=None, step=0.01, out=None):
     tasks = []
     for key, (lo, hi) in DEFAULT_GRID.items():
         ss = points.get(key, []) if points is not None else grid(lo, hi, step)
         tasks += [(key[0], key[1], s, psi, refine) for s in ss]
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%MZ")
     version = evolver_version()
-    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as ex:
-        rows = list(ex.map(compute_point_args, tasks))
-    for r in rows:
-        r["evolver"], r["generated"] = version, stamp
     order = {("sc", "closed_pores"): 0, ("sc", "open_pores"): 1, ("bcc", "open_pores"): 2}
-    rows.sort(key=lambda r: (order[(r["lattice"], r["branch"])], float(r["s"])))
+    rows = []
+    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as ex:
+        for r in ex.map(compute_point_args, tasks):
+            r["evolver"], r["generated"] = version, stamp
+            rows.append(r)
+            rows.sort(key=lambda r: (order[(r["lattice"], r["branch"])], float(r["s"])))
+            if out:  # rewritten after every point: a long run keeps what it has computed
+                write_csv(rows, out)
     return rows
 
 
 def compute_point_args(t):
-    return compute_point(*t)
+    """compute_point for a pool; a point whose measurement fails (lost state, degenerate mesh)
+    becomes an untrusted row with the error, not the end of the table."""
+    try:
+        return compute_point(*t)
+    except (ArithmeticError, ValueError, KeyError, RuntimeError, subprocess.TimeoutExpired) as e:
+        lattice, branch, s, psi, refine = t
+        print(f"{lattice}/{branch} s = {s}: {type(e).__name__}: {e}", file=sys.stderr)
+        return {"lattice": lattice, "Z": 6 if lattice == "sc" else 8, "psi_deg": f"{psi:.1f}",
+                "s": f"{s:.4f}", "branch": branch, "refine": refine, "trusted": 0, "topology_ok": 0}
 
 
 def write_csv(rows, path):
@@ -298,12 +309,13 @@ def write_refinement(rows, levels, path):
         w.writerow(cols)
         for key, lv in by.items():
             for L in levels:
+                if L not in lv:
+                    continue
                 r, nxt = lv[L], lv.get(L + 1)
                 err = ["", ""]
-                if nxt and r["X"] and nxt["X"]:
+                if nxt and r.get("X") and nxt.get("X"):
                     err = [f"{abs(float(r[c]) / float(nxt[c]) - 1):.2e}" for c in ("X", "Fhat_energy")]
-                w.writerow([*key, L, r["vertices"], r["X"], r["Fhat_energy"],
-                            r["Fhat_force_balance"], r["rel_disagreement"], r["trusted"], *err])
+                w.writerow([*key, L] + [r.get(c, "") for c in cols[4:10]] + err)
 
 
 def read_csv(path):
@@ -374,17 +386,18 @@ def main(argv):
             keep = {tuple(k.split("/")) for k in a.only.split(",")}
             points = {k: v for k, v in (points or {k: grid(*r, a.step) for k, r in DEFAULT_GRID.items()}).items()
                       if k in keep}
-        rows = table(a.psi, a.refine, a.jobs, points, a.step)
-        write_csv(rows, a.out)
+        rows = table(a.psi, a.refine, a.jobs, points, a.step, a.out)
         print(f"wrote {len(rows)} rows to {a.out}")
         return 0
     if a.cmd == "refinement":
         levels = [int(x) for x in a.levels.split(",")]
         pts = [p.split("/") for p in a.points.split(",")]
         tasks = [(lat, br, float(sv), a.psi, L) for lat, br, sv in pts for L in levels]
+        rows = []
         with concurrent.futures.ProcessPoolExecutor(max_workers=a.jobs) as ex:
-            rows = list(ex.map(compute_point_args, tasks))
-        write_refinement(rows, levels, a.out)
+            for r in ex.map(compute_point_args, tasks):
+                rows.append(r)
+                write_refinement(rows, levels, a.out)
         print(open(a.out).read())
         return 0
     if a.cmd == "compare":

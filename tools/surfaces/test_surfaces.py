@@ -11,8 +11,8 @@ sys.path.insert(0, HERE)
 import surfaces  # noqa: E402
 
 SHIPPED = os.path.join(HERE, "..", "..", "solver", "data", "psi60.csv")
-# The acceptance bound for a regenerated table; refinement 2 is within 0.04 % of the
-# shipped values at these points (docs/surfaces.md, refinement study).
+# The acceptance bound for a regenerated table; refinement 2 is within 0.06 % (1.90) and
+# 0.02 % (1.69) of the shipped values (docs/surfaces.md, refinement study).
 TOL = 0.003
 
 
