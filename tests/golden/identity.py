@@ -87,7 +87,10 @@ def without_threads(p):
 
 
 packing_id = sha(canonical({"generator_version": "1", "params": without_threads(packing)}))
-run_id = sha(canonical({"model_version": "1", "packing": packing_id,
+# The run reads the shipped psi = 60 table; its bytes' SHA-256 is part of the identity.
+with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "solver", "data", "psi60.csv"), "rb") as f:
+    tables_sha256 = hashlib.sha256(f.read()).hexdigest()
+run_id = sha(canonical({"model_version": "1", "packing": packing_id, "tables": tables_sha256,
                         "params": without_threads(defaults)}))
 seed_input = {"base_seed": 20260101, "setup": "1", "z0": 4, "replicate": 0}
 seed = int(sha(canonical(seed_input))[:13], 16)
@@ -97,7 +100,8 @@ out = {
     "cases": [{"json": c, "canonical": canonical(c), "sha256": sha(canonical(c))} for c in cases],
     "defaults": {"params": defaults, "canonical": canonical(defaults)},
     "packing": {"params": packing, "generator_version": "1", "id": packing_id},
-    "run": {"params": defaults, "model_version": "1", "packing_id": packing_id, "id": run_id},
+    "run": {"params": defaults, "model_version": "1", "packing_id": packing_id,
+            "tables_sha256": tables_sha256, "id": run_id},
     "seed": dict(seed_input, seed=seed),
 }
 here = os.path.dirname(os.path.abspath(__file__))
