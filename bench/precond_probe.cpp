@@ -55,9 +55,7 @@ int main(int argc, char** argv) {
     Eigen::SparseMatrix<double> K;
     sys.particle_block(K);
     const double build_s = since(t0);
-    t0 = clk::now();
-    const bool ok = chol.factorize(sys);
-    const double fac_s = since(t0);
+    const bool ok = chol.factorize(sys);  // its stats time the analysis and the factorisation
     Eigen::VectorXd q;
     t0 = clk::now();
     const SolveReport r = solve(sys, q, tol, 100000, &chol);
