@@ -11,6 +11,7 @@
 #include "sinter/simulation.hpp"
 #include "sinter/temperature.hpp"
 #include "support/lattices.hpp"
+#include "support/temp_dir.hpp"
 
 using namespace sinter;
 
@@ -66,7 +67,8 @@ TEST(Doublet, ApproachRateIsSinteringForceOverNormalViscosity) {
 TEST(Doublet, ConstantForceClosedForm) {
   // Table with X = sqrt(2 - s) (c^2 = R delta) and a constant Fhat: then eta_n ~ delta^2 and
   // delta^3 = delta0^3 + 24 gamma_s Fhat t / (pi R kin), kin = k T / (Omega dDb).
-  const std::string path = ::testing::TempDir() + "/doublet_table.csv";
+  const sinter::test::TempDir tmp;
+  const std::string path = tmp.file("doublet_table.csv");
   const double fhat = 2.0;
   {
     std::ofstream f(path);

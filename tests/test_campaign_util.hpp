@@ -17,26 +17,13 @@
 #include <vector>
 
 #include "sinter/campaign/store.hpp"
+#include "support/temp_dir.hpp"
 
 namespace sinter::campaign::testing {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& tag) {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path = fs::temp_directory_path() /
-           ("sinter-" + tag + "-" + std::to_string(getpid()) + "-" + (info ? info->name() : "x"));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& n) const { return (path / n).string(); }
-};
+using TempDir = sinter::test::TempDir;
 
 // A small study: 150 particles, stops at density `stop_density`; `runs` = 4 * replicates. Small
 // Euler steps (not the defaults) so that a run lasts long enough for the tests to interrupt it.
@@ -116,9 +103,11 @@ struct Result {
 };
 inline Result run_sinter(const std::vector<std::string>& args, const fs::path& dir,
                          double limit_s = 600) {
+  // The pid keeps two test processes that share `dir` (often /tmp) apart.
   static int n = 0;
-  std::string out = (dir / ("out" + std::to_string(++n) + ".txt")).string();
-  std::string err = (dir / ("err" + std::to_string(n) + ".txt")).string();
+  const std::string tag = std::to_string(getpid()) + "-" + std::to_string(++n) + ".txt";
+  std::string out = (dir / ("sinter-out-" + tag)).string();
+  std::string err = (dir / ("sinter-err-" + tag)).string();
   int st = wait_status(spawn_sinter(args, out, err), limit_s);
   Result r;
   r.exit_code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);

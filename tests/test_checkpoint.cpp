@@ -10,6 +10,7 @@
 #include "sinter/binary_io.hpp"
 #include "sinter/simulation.hpp"
 #include "support/lattices.hpp"
+#include "support/temp_dir.hpp"
 
 using namespace sinter;
 
@@ -76,11 +77,13 @@ void check_bitwise_continuation(const SimulationParams& p, const std::string& pa
 }
 
 TEST(Checkpoint, ContinuationIsBitwiseIdentical) {
-  check_bitwise_continuation(params(), ::testing::TempDir() + "/run.ckpt", 55);
+  const sinter::test::TempDir tmp;
+  check_bitwise_continuation(params(), tmp.file("run.ckpt"), 55);
 }
 
 TEST(Checkpoint, ContinuationWithErrorControlIsBitwiseIdentical) {
-  check_bitwise_continuation(error_control_params(), ::testing::TempDir() + "/run_error.ckpt", 20);
+  const sinter::test::TempDir tmp;
+  check_bitwise_continuation(error_control_params(), tmp.file("run_error.ckpt"), 20);
 }
 
 // The Cholesky preconditioner's factor is not saved: the restored run makes it again from the
@@ -88,17 +91,19 @@ TEST(Checkpoint, ContinuationWithErrorControlIsBitwiseIdentical) {
 TEST(Checkpoint, ContinuationWithCholeskyIsBitwiseIdentical) {
   SimulationParams p = error_control_params();
   p.quasi_static.preconditioner = Preconditioner::cholesky;
-  check_bitwise_continuation(p, ::testing::TempDir() + "/run_cholesky.ckpt", 20);
+  const sinter::test::TempDir tmp;
+  check_bitwise_continuation(p, tmp.file("run_cholesky.ckpt"), 20);
 }
 
 TEST(Checkpoint, CorruptTruncatedAndMismatchedAreRefused) {
-  const std::string path = ::testing::TempDir() + "/ok.ckpt";
+  const sinter::test::TempDir tmp;
+  const std::string path = tmp.file("ok.ckpt");
   Simulation sim(jittered_sc(2), params());
   for (int k = 0; k < 5; ++k) sim.step();
   sim.save_checkpoint(path);
   const std::string bytes = read_file_bytes(path);
   auto expect_refused = [&](const std::string& content, const SimulationParams& p, const char* needle) {
-    const std::string bad = ::testing::TempDir() + "/bad.ckpt";
+    const std::string bad = tmp.file("bad.ckpt");
     std::ofstream(bad, std::ios::binary) << content;
     try {
       Simulation::restore(bad, p);
@@ -116,7 +121,7 @@ TEST(Checkpoint, CorruptTruncatedAndMismatchedAreRefused) {
   SimulationParams other = params();
   other.material.surface_energy_J_m2 *= 2;
   expect_refused(bytes, other, "different parameters");
-  EXPECT_THROW(Simulation::restore(::testing::TempDir() + "/missing.ckpt", params()), InputError);
+  EXPECT_THROW(Simulation::restore(tmp.file("missing.ckpt"), params()), InputError);
   // Other threads and stop criteria are allowed on restore.
   SimulationParams more = params();
   more.threads = 1;

@@ -8,6 +8,7 @@
 
 #include "sinter/configuration.hpp"
 #include "support/lattices.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -18,8 +19,8 @@ struct Result {
   std::string err;
 };
 
-Result run(const std::string& args) {
-  const std::string errfile = ::testing::TempDir() + "/sim_stderr.txt";
+Result run(const std::string& args, const fs::path& dir) {
+  const std::string errfile = (dir / "sim_stderr.txt").string();
   const std::string cmd = std::string(SINTER_BINARY) + " " + args + " 2>" + errfile;
   const int rc = std::system(cmd.c_str());
   std::ifstream in(errfile);
@@ -31,13 +32,12 @@ Result run(const std::string& args) {
 class CliSimulate : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir = fs::path(::testing::TempDir()) / "cli_simulate";
-    fs::remove_all(dir);
-    fs::create_directories(dir);
     sinter::write_configuration(sinter::test::sc_lattice(4, 75e-9, 2.0), (dir / "sc.sinp").string());
     std::ofstream(dir / "params.json") << R"({"stop": {"density": 0.6}, "output": {"every_density": 0.01}})";
   }
-  fs::path dir;
+  Result run(const std::string& args) const { return ::run(args, dir); }
+  const sinter::test::TempDir tmp{"cli_simulate"};
+  const fs::path dir = tmp.path;
 };
 
 }  // namespace

@@ -8,6 +8,8 @@
 #include <sstream>
 
 #include "sinter/configuration.hpp"
+#include "support/errors.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace sinter;
@@ -15,9 +17,8 @@ using namespace sinter;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("sinter_test_configuration_io_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d / name;
+  static const sinter::test::TempDir d("configuration_io");  // one per process, i.e. per test
+  return d.path / name;
 }
 
 std::string slurp(const fs::path& p) {
@@ -61,12 +62,7 @@ void expect_same(const Configuration& a, const Configuration& b) {
 
 template <class F>
 std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError)";
+  return sinter::test::input_error_of(std::forward<F>(f));
 }
 
 }  // namespace

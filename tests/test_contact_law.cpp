@@ -9,6 +9,7 @@
 
 #include "sinter/contact_law.hpp"
 #include "sinter/tables.hpp"
+#include "support/temp_dir.hpp"
 
 using namespace sinter;
 
@@ -111,7 +112,8 @@ TEST(EquilibriumTables, ExtrapolationBelowTheTablesIsHeldBelowS15) {
 }
 
 TEST(EquilibriumTables, MalformedFileIsRefusedWithItsName) {
-  const std::string path = ::testing::TempDir() + "/bad_table.csv";
+  const sinter::test::TempDir tmp;
+  const std::string path = tmp.file("bad_table.csv");
   std::ofstream(path) << "lattice,Z,psi_deg,s,branch,X,Fhat,trusted\nsc,6,60,abc,open_pores,0.4,1.7,1\n";
   try {
     load_equilibrium_surfaces(path);

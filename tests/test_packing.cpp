@@ -10,6 +10,7 @@
 
 #include "sinter/configuration.hpp"
 #include "sinter/packing_generator.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace sinter;
@@ -67,7 +68,8 @@ void expect_meets_targets(const PackingParams& p, const Configuration& c) {
 std::string without_timings_bytes(Configuration c, const std::string& name) {
   for (auto it = c.meta.begin(); it != c.meta.end();)
     it = it->first.rfind("time_s.", 0) == 0 ? c.meta.erase(it) : std::next(it);
-  const fs::path p = fs::temp_directory_path() / (name + std::to_string(::getpid()) + ".sinp");
+  const sinter::test::TempDir tmp("bytes");
+  const fs::path p = tmp.path / (name + ".sinp");
   write_configuration(c, p.string());
   std::ifstream in(p, std::ios::binary);
   std::ostringstream ss;
@@ -266,8 +268,8 @@ TEST(Packing, BadParametersAreRefused) {
 }
 
 TEST(PackCli, WritesAReadablePackingAndRefusesBadInput) {
-  const fs::path dir = fs::temp_directory_path() / ("sinter_test_pack_cli_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const sinter::test::TempDir tmp("pack_cli");
+  const fs::path dir = tmp.path;
   const fs::path out = dir / "p.sinp";
   const std::string base = std::string(SINTER_BINARY) + " pack --quiet --n 300 --density 0.556 --z0 4 --seed 3";
   ASSERT_EQ(std::system((base + " --out " + out.string() + " 2>/dev/null").c_str()), 0);
@@ -290,5 +292,4 @@ TEST(PackCli, WritesAReadablePackingAndRefusesBadInput) {
                          bad.string() + " 2>/dev/null").c_str()), 0);
   EXPECT_FALSE(fs::exists(bad));
   EXPECT_FALSE(fs::exists(dir / "bad.pdb"));
-  fs::remove_all(dir);
 }

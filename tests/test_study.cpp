@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "sinter/campaign/study.hpp"
+#include "support/temp_dir.hpp"
 
 using namespace sinter;
 using namespace sinter::campaign;
@@ -180,10 +181,8 @@ TEST(Study, PlanTableHasARowPerRunAndAColumnPerAxis) {
 }
 
 TEST(StudyErrors, MalformedJsonGivesFileLineAndColumn) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("sinter-test-study-" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "broken.json").string();
+  const sinter::test::TempDir dir("study");
+  const std::string path = dir.file("broken.json");
   std::ofstream(path) << "{\n  \"name\": \"t\",\n  \"axes\": {\"z0\": [4,]}\n}\n";
   std::string msg;
   try {
@@ -191,7 +190,6 @@ TEST(StudyErrors, MalformedJsonGivesFileLineAndColumn) {
   } catch (const InputError& e) {
     msg = e.what();
   }
-  std::filesystem::remove_all(dir);
   EXPECT_NE(msg.find(path + ": malformed JSON"), std::string::npos) << msg;
   EXPECT_NE(msg.find("line 3, column 21"), std::string::npos) << msg;
 }
@@ -332,10 +330,8 @@ TEST(StudyErrors, SchemaDirectoryCanBeOverriddenAndMustExist) {
 }
 
 TEST(StudyErrors, ParamsFilesAreParsedStrictly) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("sinter-test-params-" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "p.json").string();
+  const sinter::test::TempDir dir("params");
+  const std::string path = dir.file("p.json");
   std::ofstream(path) << R"({"stop": {"density": 0.8, "density": 0.85}})";
   std::string msg;
   try {
@@ -345,7 +341,6 @@ TEST(StudyErrors, ParamsFilesAreParsedStrictly) {
   }
   std::ofstream(path) << R"({"stop": {"density": 0.85}})";
   EXPECT_EQ(simulation_params_from_json(parse_json_file(path), path).stop.density, 0.85);
-  std::filesystem::remove_all(dir);
   EXPECT_NE(msg.find(path + ": /stop/density: expected each key once"), std::string::npos) << msg;
 }
 

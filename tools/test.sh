@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
-# Builds everything and runs the whole test suite (CTest over GoogleTest).
+# Builds everything and runs the whole test suite (CTest over GoogleTest), twice: the second
+# pass in a shuffled order, so that a test that depends on another's files or on the order
+# fails here rather than now and then.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/build.sh
 ctest --preset release -j2 "$@"
+ctest --preset release -j2 --schedule-random "$@"
