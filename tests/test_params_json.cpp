@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <functional>
+#include <iterator>
 
 #include "../campaign/src/study_document.hpp"  // white box: the shipped params schema
 #include "sinter/campaign/study.hpp"
@@ -163,5 +165,39 @@ TEST(ParamsJson, ResolvedFormsPassTheShippedSchema) {
     EXPECT_NE(std::string(e.what()).find("bad.json: /quasi_static/max_step_strain: expected"),
               std::string::npos)
         << e.what();
+  }
+}
+
+// contact_eta: the schemas, the params reader and the packing generator accept the same range
+// (the generator used to take [1, 1.5) while the others took [1, 1.2]).
+TEST(ParamsJson, ContactEtaRangeIsTheSameEverywhere) {
+  for (const char* schema : {"params.schema.json", "study.schema.json"}) {
+    std::ifstream in(detail::schema_dir() + "/" + schema);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    int found = 0;
+    // Every "contact_eta" property of the schema, wherever it is nested.
+    std::function<void(const json&)> visit = [&](const json& j) {
+      if (!j.is_structured()) return;
+      if (j.is_object() && j.contains("contact_eta") && j["contact_eta"].is_object() &&
+          j["contact_eta"].contains("maximum")) {
+        EXPECT_EQ(j["contact_eta"]["minimum"].get<double>(), kMinContactEta) << schema;
+        EXPECT_EQ(j["contact_eta"]["maximum"].get<double>(), kMaxContactEta) << schema;
+        ++found;
+      }
+      for (const auto& v : j) visit(v);
+    };
+    visit(json::parse(text));
+    EXPECT_GE(found, 1) << schema;
+  }
+  for (const double eta : {1.05, kMaxContactEta}) {  // 1 itself needs attraction_shell 0
+    PackingParams p = packing_params_from_json(json{{"contact_eta", eta}}, "p.json");
+    EXPECT_EQ(p.contact_eta, eta);
+    EXPECT_NO_THROW(validate_packing_params(p)) << eta;
+  }
+  for (const double eta : {0.99, 1.2000001, 1.3}) {
+    EXPECT_THROW(packing_params_from_json(json{{"contact_eta", eta}}, "p.json"), InputError) << eta;
+    PackingParams p;
+    p.contact_eta = eta;
+    EXPECT_THROW(validate_packing_params(p), InputError) << eta;
   }
 }

@@ -53,7 +53,7 @@ std::optional<ClaimedTask> packing_done_then_claim_run(Store& s, const std::stri
   auto p = s.claim_next(study, me);
   AttemptOutcome ok;
   ok.status = "done";
-  s.finish_attempt(*p, me, ok, nullptr, nullptr, nullptr, "x.sinp");
+  EXPECT_TRUE(s.finish_attempt(*p, me, ok, nullptr, nullptr, nullptr, "x.sinp"));
   return s.claim_next(study, me);
 }
 
@@ -187,11 +187,35 @@ TEST(Store, UnwritableOrMissingDirectoryGivesAClearError) {
     EXPECT_NE(std::string(e.what()).find(under_file), std::string::npos) << e.what();
   }
   EXPECT_EQ(listing(t.path), before);
-  if (geteuid() == 0) return;  // root writes anywhere: the permission case needs a normal user
+  // Root writes anywhere, so as root the read-only case runs in a child that drops to nobody.
   fs::create_directories(t.path / "ro");
   fs::permissions(t.path / "ro", fs::perms::owner_read | fs::perms::owner_exec);
-  EXPECT_THROW(Db::open((t.path / "ro" / "a.db").string(), OpenMode::read_write), InputError);
+  const std::string ro_db = (t.path / "ro" / "a.db").string();
+  const bool as_root = geteuid() == 0;
+  if (as_root) {
+    const uid_t nobody = 65534;
+    ASSERT_EQ(::chown((t.path / "ro").c_str(), nobody, nobody), 0);
+    fs::permissions(t.path, fs::perms::owner_all | fs::perms::others_exec);  // let nobody in
+  }
+  pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    if (as_root && (setgid(65534) != 0 || setuid(65534) != 0)) _exit(3);
+    try {
+      Db::open(ro_db, OpenMode::read_write);
+      _exit(1);
+    } catch (const InputError& e) {
+      // "<dir>: not writable (Permission denied)": the directory is what to fix.
+      _exit(std::string(e.what()).find((t.path / "ro").string()) != std::string::npos ? 0 : 2);
+    }
+  }
+  int st = 0;
+  waitpid(pid, &st, 0);
   fs::permissions(t.path / "ro", fs::perms::owner_all);
+  ASSERT_TRUE(WIFEXITED(st));
+  if (WEXITSTATUS(st) == 3) GTEST_SKIP() << "cannot drop root to uid 65534 for the read-only case";
+  EXPECT_EQ(WEXITSTATUS(st), 0) << "1: opened a db in a read-only directory; 2: error without the path";
+  EXPECT_FALSE(fs::exists(ro_db));
 }
 
 TEST(Store, NetworkFilesystemsAreRecognised) {
@@ -236,7 +260,7 @@ TEST(Store, ClaimsArePackingFirstExclusiveAndTakenOverFromDeadEngines) {
   EXPECT_FALSE(s.claim_next("alpha", me));
   AttemptOutcome done;
   done.status = "done";
-  s.finish_attempt(*p, me, done, nullptr, nullptr, nullptr, "packings/x.sinp");
+  EXPECT_TRUE(s.finish_attempt(*p, me, done, nullptr, nullptr, nullptr, "packings/x.sinp"));
   EXPECT_EQ(s.packing_artifact(p->id).value_or(""), "packings/x.sinp");
 
   Owner dead = other_dead_owner();
@@ -256,6 +280,32 @@ TEST(Store, ClaimsArePackingFirstExclusiveAndTakenOverFromDeadEngines) {
   // A live owner's claim is left alone.
   EXPECT_EQ(s.take_over_dead(other_dead_owner()), 0);
   EXPECT_EQ(scalar(s.db(), "SELECT count(*) FROM attempts WHERE failure_class='engine_lost'"), 1);
+}
+
+// A claim made by an earlier process with the same pid and boot id (pid reused) is not ours:
+// closing it must record nothing and say so, so that the caller keeps the run's files.
+TEST(Store, FinishingAClaimTakenOverRecordsNothing) {
+  TempDir t("store");
+  Store s(Db::open(t.file("a.db"), OpenMode::read_write));
+  s.register_study(tiny_study("alpha", {"Z0"}, 1));
+  const Owner me = current_owner();
+  Owner earlier = me;
+  earlier.start_ticks -= 1;  // same pid and boot, another process: dead for take_over_dead
+  auto run = packing_done_then_claim_run(s, "alpha", earlier);
+  ASSERT_TRUE(run);
+  EXPECT_EQ(s.take_over_dead(me), 1);
+  auto mine = s.claim_next("alpha", me);
+  ASSERT_TRUE(mine);
+  EXPECT_EQ(mine->id, run->id);
+  AttemptOutcome ok;
+  ok.status = "done";
+  std::vector<Sample> samples(3);
+  Summary sum;
+  EXPECT_FALSE(s.finish_attempt(*run, earlier, ok, &samples, &sum, nullptr));
+  EXPECT_EQ(scalar(s.db(), "SELECT count(*) FROM sample"), 0);
+  EXPECT_EQ(scalar(s.db(), "SELECT count(*) FROM runs WHERE status = 'running' AND attempts = 2"), 1);
+  EXPECT_TRUE(s.finish_attempt(*mine, me, ok, &samples, &sum, nullptr));
+  EXPECT_EQ(scalar(s.db(), "SELECT count(*) FROM sample"), 3);
 }
 
 TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
@@ -284,7 +334,7 @@ TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
   ok.wall_s = 1.5;
   ok.user_s = 1.25;
   ok.peak_rss_kb = 1234;
-  s.finish_attempt(*r, me, ok, &samples, &sum, &prov);
+  EXPECT_TRUE(s.finish_attempt(*r, me, ok, &samples, &sum, &prov));
   auto& db = s.db();
   EXPECT_EQ(scalar(db, "SELECT count(*) FROM curves WHERE run_id='" + r->id + "'"), 5);
   EXPECT_EQ(scalar(db, "SELECT count(*) FROM summaries WHERE time_to_080_s IS NULL AND time_to_070_s = 120"), 1);
@@ -310,7 +360,7 @@ TEST(Store, RetryableFailureRequeuesAndNonRetryableFailsTheRunsOfAPacking) {
   AttemptOutcome retry;
   retry.status = "queued";
   retry.failure_class = "signal";
-  s.finish_attempt(*p, me, retry, nullptr, nullptr, nullptr);
+  EXPECT_TRUE(s.finish_attempt(*p, me, retry, nullptr, nullptr, nullptr));
   auto p2 = s.claim_next("alpha", me);
   ASSERT_TRUE(p2);
   EXPECT_EQ(p2->id, p->id);
@@ -318,7 +368,7 @@ TEST(Store, RetryableFailureRequeuesAndNonRetryableFailsTheRunsOfAPacking) {
   AttemptOutcome bad;
   bad.status = "failed";
   bad.failure_class = "bad_input";
-  s.finish_attempt(*p2, me, bad, nullptr, nullptr, nullptr);
+  EXPECT_TRUE(s.finish_attempt(*p2, me, bad, nullptr, nullptr, nullptr));
   EXPECT_EQ(s.fail_runs_of_packing(p->id, "unreachable Z"), 2);
   EXPECT_FALSE(s.claim_next("alpha", me));
   auto c = s.counts("alpha");
@@ -343,7 +393,7 @@ TEST(Store, PruneForgetsAStudyAndDeletesOnlyUnfinishedTasksNoStudyNeeds) {
   Summary sum;
   sum.stop_reason = "density";
   ProvenanceInfo prov = engine_provenance(1, 1);
-  s.finish_attempt(*r, me, ok, &samples, &sum, &prov);
+  EXPECT_TRUE(s.finish_attempt(*r, me, ok, &samples, &sum, &prov));
   auto pb = s.claim_next("beta", me);
   ASSERT_TRUE(pb);
   const std::int64_t tasks = scalar(db, "SELECT count(*) FROM task");
@@ -359,7 +409,7 @@ TEST(Store, PruneForgetsAStudyAndDeletesOnlyUnfinishedTasksNoStudyNeeds) {
   EXPECT_EQ(scalar(db, "SELECT count(*) FROM task"), tasks);
   AttemptOutcome paused;
   paused.status = "interrupted";
-  s.finish_attempt(*pb, me, paused, nullptr, nullptr, nullptr);
+  EXPECT_TRUE(s.finish_attempt(*pb, me, paused, nullptr, nullptr, nullptr));
   // An unknown study: refused with the known names, nothing changed.
   try {
     s.prune("gamma");

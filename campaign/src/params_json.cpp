@@ -41,7 +41,7 @@ const std::initializer_list<std::pair<const char*, SizeDistribution>> kDistribut
     {"mono", SizeDistribution::mono}, {"lognormal", SizeDistribution::lognormal}};
 
 constexpr Range kPsi{0, 90, true, false, "a dihedral angle in (0, 90] degrees"};
-constexpr Range kEta{1, 1.2, false, false, "a contact criterion in [1, 1.2]"};
+constexpr Range kEta{kMinContactEta, kMaxContactEta, false, false, "a contact criterion in [1, 1.2]"};
 constexpr Range kZ{1, 12, false, false, "a coordination number in [1, 12]"};
 constexpr Range kStrain{0, 0.1, true, false, "a number in (0, 0.1]"};
 constexpr Range kStopDensity{0, 1, false, true, "a density in [0, 1) (0: off)"};

@@ -381,9 +381,14 @@ void Engine::finish(Child& c, int status, const rusage& ru) {
   }
   ProvenanceInfo prov = prov_;
   if (auto s = seed_.find(c.task.id); s != seed_.end()) prov.seed = s->second;
-  store_.finish_attempt(c.task, me_, o, result ? &result->samples : nullptr,
-                        result ? &result->summary : nullptr, is_run && result ? &prov : nullptr,
-                        artifact);
+  if (!store_.finish_attempt(c.task, me_, o, result ? &result->samples : nullptr,
+                             result ? &result->summary : nullptr, is_run && result ? &prov : nullptr,
+                             artifact)) {
+    // Another engine took the task over meanwhile: its result and checkpoint are now that
+    // engine's to record (run-one returns a cached result at once), so delete nothing.
+    print_event(fmt::format("{}: taken over by another engine; its files are left for it", what));
+    return;
+  }
   if (is_run && result) {
     ++finished_runs_;
     // Recorded: the checkpoint and result are no longer needed (starts.log/stderr.log stay).

@@ -653,15 +653,17 @@ void Store::heartbeat(const Owner& me, const std::vector<Progress>& progress) {
   });
 }
 
-void Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptOutcome& o,
+bool Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptOutcome& o,
                            const std::vector<Sample>* samples, const Summary* summary,
                            const ProvenanceInfo* prov, const std::string& artifact) {
-  db_.write([&] {
-    // Only the owner may close its claim (a takeover may have happened meanwhile).
+  return db_.write([&] {
+    // Only the owner may close its claim (a takeover may have happened meanwhile). The start
+    // time tells a reused pid apart, as take_over_dead does.
     auto own = db_.prepare("SELECT 1 FROM task WHERE id = ? AND status = 'running' AND owner_pid = ? "
-                           "AND owner_boot_id = ?");
-    own.bind(1, t.id).bind(2, me.pid).bind(3, me.boot_id);
-    if (!own.step()) return;
+                           "AND owner_start_ticks = ? AND owner_boot_id = ?");
+    own.bind(1, t.id).bind(2, me.pid).bind(3, static_cast<std::int64_t>(me.start_ticks))
+        .bind(4, me.boot_id);
+    if (!own.step()) return false;
     own.reset();
     const bool failure = o.status == "failed" || o.status == "queued";
     db_.prepare(fmt::format(
@@ -742,6 +744,7 @@ void Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
           .bind(11, p.cpu_count).bind(12, p.jobs).bind(13, p.threads_per_run).bind(14, p.seed)
           .bind(15, p.study).bind(16, p.study_sha256).bind(17, p.sqlite_version).run();
     }
+    return true;
   });
 }
 

@@ -431,7 +431,8 @@ void validate_packing_params(const PackingParams& p) {
     if (!(p.sigma_ln > 0 && p.sigma_ln < 2)) bad("sigma_ln must be in (0, 2)");
     if (!(p.truncation_sigma > 0 && p.truncation_sigma <= 10)) bad("truncation_sigma must be in (0, 10]");
   }
-  if (!(p.contact_eta >= 1 && p.contact_eta < 1.5)) bad("contact_eta must be in [1, 1.5)");
+  if (!(p.contact_eta >= kMinContactEta && p.contact_eta <= kMaxContactEta))
+    bad("contact_eta must be in [1, 1.2]");
   if (p.threads < 1) bad("threads must be at least 1");
   if (!(p.density_tolerance > 0) || !(p.z_tolerance > 0) || !(p.max_overlap_fraction > 0))
     bad("tolerances must be positive");

@@ -23,6 +23,10 @@ namespace sinter {
 
 enum class SizeDistribution { mono, lognormal };
 
+// The contact criterion eta every reader accepts: the generator, the params reader and the
+// schemas (studies/schema/*.json, checked by test_params_json) must agree.
+inline constexpr double kMinContactEta = 1, kMaxContactEta = 1.2;
+
 struct PackingParams {
   long n_particles = 1000;
   double density = 0.556;               // requested relative density; the box follows from it

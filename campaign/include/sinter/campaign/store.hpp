@@ -204,8 +204,10 @@ class Store {
   void heartbeat(const Owner& me, const std::vector<Progress>& progress);
 
   // Closes an attempt. For a finished run, `samples` and `summary` go in with status done (or
-  // failed for a solver-reported failure) in ONE transaction, with provenance.
-  void finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptOutcome& o,
+  // failed for a solver-reported failure) in ONE transaction, with provenance. Returns false,
+  // recording nothing, when `me` no longer owns the task (taken over meanwhile): the caller
+  // must then leave the run's files to the new owner.
+  [[nodiscard]] bool finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptOutcome& o,
                       const std::vector<Sample>* samples, const Summary* summary,
                       const ProvenanceInfo* prov, const std::string& artifact = {});
 
