@@ -20,20 +20,10 @@ struct SimulateOptions {
   int threads = 0;
 };
 
-nlohmann::json read_json_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open parameters file");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(path + ": malformed JSON: " + e.what());
-  }
-}
-
 void run_simulate(const SimulateOptions& o) {
   // Read and validate everything before writing anything.
   const Configuration packing = read_configuration(o.packing);
-  SimulationParams p = campaign::simulation_params_from_json(read_json_file(o.params), o.params);
+  SimulationParams p = campaign::simulation_params_from_json(campaign::parse_json_file(o.params), o.params);
   if (o.threads > 0) p.threads = o.threads;
   const std::filesystem::path out(o.out);
   if (out.has_parent_path() && !std::filesystem::is_directory(out.parent_path()))

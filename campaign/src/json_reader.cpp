@@ -1,5 +1,6 @@
 #include "json_reader.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 
@@ -48,6 +49,31 @@ std::string describe(const json& v) {
     case json::value_t::array: return "an array of " + std::to_string(v.size());
     case json::value_t::object: return "an object";
     default: return "an unreadable value";
+  }
+}
+
+void check_json_depth(const std::string& text, const std::string& where, int limit) {
+  int depth = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > limit) {
+        const auto line_start = text.rfind('\n', i);
+        const std::size_t line = 1 + std::count(text.begin(), text.begin() + long(i), '\n');
+        const std::size_t column = line_start == std::string::npos ? i + 1 : i - line_start;
+        throw InputError(where + ": JSON nested deeper than the limit of " + std::to_string(limit) +
+                         " levels (at line " + std::to_string(line) + ", column " +
+                         std::to_string(column) + ")");
+      }
+    } else if (c == ']' || c == '}') {
+      --depth;  // unbalanced text is the parser's to report
+    }
   }
 }
 

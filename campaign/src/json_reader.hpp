@@ -26,6 +26,13 @@ std::string number_text(double x);
 // A value as shown in tables and messages: strings unquoted, numbers by number_text.
 std::string value_text(const json& v);
 
+// Deepest nesting of arrays and objects accepted in any JSON we read (a study needs about 6).
+inline constexpr int kMaxJsonDepth = 64;
+// nlohmann's parser and valijson recurse once per level, so 100,000 nested arrays overflow the
+// stack: refuse deeper nesting by a flat scan first. Throws InputError naming `where`, the line
+// and column, and the limit.
+void check_json_depth(const std::string& text, const std::string& where, int limit = kMaxJsonDepth);
+
 // An InputError that keeps its parts, so that an error found in a copied value can be re-reported
 // at the place the value came from. what() is "<where>: <pointer>: <detail>".
 struct JsonError : InputError {

@@ -28,6 +28,8 @@
 #include "sinter/configuration.hpp"
 
 namespace fs = std::filesystem;
+#include "json_reader.hpp"
+
 using clock_type = std::chrono::steady_clock;
 
 namespace sinter::campaign {
@@ -422,7 +424,9 @@ void Engine::heartbeat() {
   for (auto& [pid, c] : children_) {
     if (c.task.kind != TaskKind::run) continue;
     try {
-      auto j = nlohmann::json::parse(read_text_file(c.dir + "/progress.json"));
+      const std::string text = read_text_file(c.dir + "/progress.json");
+      detail::check_json_depth(text, c.dir + "/progress.json");
+      auto j = nlohmann::json::parse(text);
       progress.push_back({c.task.id, j.value("t_s", 0.0), j.value("density", 0.0), j.value("mean_z", 0.0)});
     } catch (const std::exception&) {
     }

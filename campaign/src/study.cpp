@@ -7,6 +7,7 @@
 
 #include "json_reader.hpp"
 #include "sinter/campaign/study.hpp"
+#include "sinter/binary_io.hpp"
 #include "sinter/tables.hpp"
 #include "study_document.hpp"
 
@@ -408,6 +409,13 @@ class StudyBuilder {
     if (replicates_ > 1) s.axis_names.push_back("replicate");
     if (factors_.empty())
       for (std::size_t i = 0; i < axes_.size(); ++i) factors_.push_back({i});
+    // Refuse before expanding: 10 axes of 100 values would be 1e20 runs and exhaust memory.
+    constexpr double kMaxCombinations = 100000;
+    double combinations = double(replicates_);
+    for (const auto& f : factors_) combinations *= double(axes_[f[0]].values.size());
+    if (combinations > kMaxCombinations)
+      fail(where_, "/axes", "at most 100000 combinations of axis values and replicates",
+           detail::number_text(combinations));
     // Odometer over the factors (first factor outermost), replicate innermost.
     std::vector<std::size_t> digit(factors_.size(), 0);
     std::map<std::string, std::size_t> packing_index, run_index;
@@ -526,19 +534,15 @@ Study load_study_text(const std::string& text, const std::string& where) {
 }
 
 namespace {
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open the file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+std::string read_json_file(const std::string& path) {
+  return read_file_bytes(path, kMaxJsonFileBytes, "JSON file");
 }
 }  // namespace
 
-Study load_study(const std::string& path) { return load(read_file(path), path, path); }
+Study load_study(const std::string& path) { return load(read_json_file(path), path, path); }
 
 nlohmann::json parse_json_file(const std::string& path) {
-  return nlohmann::json(detail::parse_json_text(read_file(path), path));
+  return nlohmann::json(detail::parse_json_text(read_json_file(path), path));
 }
 
 }  // namespace sinter::campaign

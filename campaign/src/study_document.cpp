@@ -90,6 +90,7 @@ const valijson::Schema& cached_schema(const std::string& dir, const std::string&
 }  // namespace
 
 nlohmann::ordered_json parse_json_text(const std::string& text, const std::string& where) {
+  check_json_depth(text, where);
   using ev = nlohmann::ordered_json::parse_event_t;
   std::vector<Frame> stack;
   auto element_done = [&] {

@@ -21,8 +21,11 @@
 #include "sinter/campaign/study.hpp"
 #include "sinter/configuration.hpp"
 #include "sinter/packing_generator.hpp"
+#include "sinter/binary_io.hpp"
 
 namespace fs = std::filesystem;
+
+#include "json_reader.hpp"
 
 namespace sinter::campaign {
 
@@ -65,11 +68,7 @@ std::string now_iso() {
 }  // namespace
 
 std::string read_text_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(fmt::format("{}: cannot read ({})", path, std::strerror(errno)));
-  std::ostringstream s;
-  s << f.rdbuf();
-  return s.str();
+  return read_file_bytes(path, kMaxJsonFileBytes, "text file");
 }
 
 nlohmann::json to_json(const Sample& s) {
@@ -169,7 +168,8 @@ Summary summary_from_json(const nlohmann::json& j) {
 }
 
 RunResult read_result(const std::string& path) {
-  std::string text = read_text_file(path);
+  const std::string text = read_file_bytes(path, kMaxResultFileBytes, "run result");
+  detail::check_json_depth(text, path);
   try {
     auto j = nlohmann::json::parse(text);
     if (j.value("format", "") != "sinter-run-result")
@@ -228,7 +228,7 @@ int run_one(const RunOneOptions& o) {
       }
     }
     // Threads are an execution setting given by the engine, not part of the run's parameters.
-    auto doc = nlohmann::json::parse(read_text_file(o.params_path));
+    auto doc = parse_json_file(o.params_path);
     if (doc.is_object()) doc.erase("threads");
     auto params = simulation_params_from_json(doc, o.params_path);
     params.threads = o.threads;
@@ -296,7 +296,7 @@ int run_one(const RunOneOptions& o) {
 
 int make_packing(const MakePackingOptions& o) {
   return guarded("make-packing", o.params_path, [&] {
-    auto doc = nlohmann::json::parse(read_text_file(o.params_path));
+    auto doc = parse_json_file(o.params_path);
     if (doc.is_object()) doc.erase("threads");
     auto params = packing_params_from_json(doc, o.params_path);
     params.threads = o.threads;

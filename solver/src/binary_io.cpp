@@ -1,9 +1,11 @@
 #include "sinter/binary_io.hpp"
 
 #include <openssl/evp.h>
+#include <sys/stat.h>
 
+#include <cerrno>
+#include <cstring>
 #include <fstream>
-#include <sstream>
 
 namespace sinter {
 
@@ -25,13 +27,25 @@ ByteReader::ByteReader(std::string data, std::string what, bool has_checksum)
   data_ = body;
 }
 
-std::string read_file_bytes(const std::string& path) {
+std::string read_file_bytes(const std::string& path, std::uint64_t max_bytes, const char* kind) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw InputError(path + ": read error");
-  return ss.str();
+  if (!in) throw InputError(path + ": cannot open for reading (" + std::strerror(errno) + ")");
+  auto too_large = [&] {
+    return InputError(path + ": larger than the limit of " + std::to_string(max_bytes) +
+                      " bytes for a " + kind);
+  };
+  struct stat st{};
+  if (::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && std::uint64_t(st.st_size) > max_bytes)
+    throw too_large();
+  // Chunked with a running total rather than trusting the size: pipes and devices have none.
+  std::string out;
+  char buf[1 << 16];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    if (out.size() + std::uint64_t(in.gcount()) > max_bytes) throw too_large();
+    out.append(buf, std::size_t(in.gcount()));
+  }
+  if (in.bad()) throw InputError(path + ": read error (" + std::strerror(errno) + ")");
+  return out;
 }
 
 }  // namespace sinter

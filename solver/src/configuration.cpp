@@ -1,6 +1,8 @@
 // Configuration files: binary .sinp and extended XYZ (docs/formats.md).
 #include "sinter/configuration.hpp"
 
+#include "sinter/binary_io.hpp"
+
 #include <fcntl.h>
 #include <openssl/evp.h>
 #include <sys/stat.h>
@@ -74,15 +76,6 @@ struct Reader {
   }
 };
 
-std::string read_all(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open for reading (" + std::strerror(errno) + ")");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw InputError(path + ": read error");
-  return ss.str();
-}
-
 std::string fmt(double v) {
   char buf[64];
   auto r = std::to_chars(buf, buf + sizeof buf, v);  // shortest text that reads back exactly
@@ -104,6 +97,7 @@ Configuration parse_binary(const std::string& b, const std::string& path) {
   const auto n = r.get<std::uint64_t>("particle count");
   // 32 bytes per particle at least: refuse counts the file cannot hold before allocating.
   if (n > (body - r.pos) / 32) r.fail("particle count " + std::to_string(n) + " exceeds the file size");
+  if (n > kMaxParticles) r.fail("particle count " + std::to_string(n) + " exceeds the limit of " + std::to_string(kMaxParticles));
   Configuration c;
   c.box_m = r.get<double>("box");
   c.position_m.resize(n);
@@ -185,6 +179,11 @@ Configuration parse_xyz(const std::string& text, const std::string& path) {
   if (n < 0)
     throw InputError(path + ": not a configuration file: neither the .sinp magic nor an extended XYZ "
                             "particle count on line 1");
+  // Refused before allocating: each particle line needs at least 8 bytes ("0 0 0 1\n").
+  if (std::uint64_t(n) > kMaxParticles || std::uint64_t(n) > text.size() / 8)
+    throw InputError(path + ": line 1: particle count " + std::to_string(n) + " exceeds " +
+                     (std::uint64_t(n) > kMaxParticles ? "the limit of " + std::to_string(kMaxParticles)
+                                                        : std::string("what the file can hold")));
   if (!std::getline(in, line)) throw InputError(path + ": truncated: missing line 2 (the XYZ comment line)");
   auto kv = parse_comment(line, path);
   Configuration c;
@@ -395,7 +394,7 @@ void write_configuration(const Configuration& c, const std::string& path) {
 }
 
 Configuration read_configuration(const std::string& path) {
-  const std::string b = read_all(path);
+  const std::string b = read_file_bytes(path, kMaxPackingFileBytes, "packing file");
   if (b.size() >= sizeof kMagic && std::memcmp(b.data(), kMagic, sizeof kMagic) == 0) return parse_binary(b, path);
   if (b.find('\0') != std::string::npos)
     throw InputError(path + ": not a configuration file (binary data without the .sinp magic)");

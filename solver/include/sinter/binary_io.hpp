@@ -1,6 +1,7 @@
 #pragma once
 // Little helpers for the project's binary files (checkpoints, packings): append/read trivially
 // copyable values with bounds checks, and a SHA-256 trailer (OpenSSL) over the payload.
+#include <cstdint>
 #include <cstring>
 #include <string>
 #include <type_traits>
@@ -79,6 +80,19 @@ class ByteReader {
   std::size_t pos_ = 0;
 };
 
-std::string read_file_bytes(const std::string& path);  // throws InputError naming the file
+// Limits on what the readers accept (bytes). A file over its limit is refused before it is read
+// to the end, so a wrong path (/dev/zero, a huge log) cannot exhaust memory.
+inline constexpr std::uint64_t kMaxJsonFileBytes = 16ull << 20;     // study, parameters, progress
+inline constexpr std::uint64_t kMaxResultFileBytes = 1ull << 30;    // a child's result.json
+inline constexpr std::uint64_t kMaxPackingFileBytes = 16ull << 30;  // .sinp / extended XYZ
+inline constexpr std::uint64_t kMaxCheckpointBytes = 64ull << 30;   // checkpoints
+// Particle count of a packing: as the parameters allow (n_particles <= 1e8).
+inline constexpr std::uint64_t kMaxParticles = 100000000;
+
+// Reads a whole file (regular file, pipe, device); throws InputError naming the file when it
+// cannot be read or is larger than `max_bytes` ("<path>: larger than the limit of N bytes for
+// a <kind>").
+std::string read_file_bytes(const std::string& path, std::uint64_t max_bytes = kMaxCheckpointBytes,
+                            const char* kind = "checkpoint");
 
 }  // namespace sinter
