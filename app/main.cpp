@@ -1,11 +1,15 @@
 // The `sinter` command line. Each subcommand group lives in its own file and registers itself.
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <cstdio>
 #include <exception>
 
 #include "commands.hpp"
 
 int main(int argc, char** argv) {
+  // Over `ulimit -f`, a write then fails with EFBIG and gets a clear message, instead of the
+  // process dying of SIGXFSZ half-way.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"sinter: DEM solid-state sintering and parameter-study engine"};
   app.require_subcommand(1);
   sinter::app::register_simulate(app);

@@ -25,11 +25,12 @@
 #include "sinter/campaign/provenance.hpp"
 #include "sinter/campaign/study.hpp"
 #include "sinter/campaign/worker.hpp"
+#include "sinter/binary_io.hpp"
 #include "sinter/configuration.hpp"
 
-namespace fs = std::filesystem;
 #include "json_reader.hpp"
 
+namespace fs = std::filesystem;
 using clock_type = std::chrono::steady_clock;
 
 namespace sinter::campaign {
@@ -72,6 +73,17 @@ std::string tail_of(const std::string& path, std::uintmax_t from, std::size_t ma
   s.resize(std::fread(s.data(), 1, s.size(), f));
   std::fclose(f);
   return s;
+}
+
+std::string trim_right(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+std::string last_line(const std::string& text) {
+  const std::string s = trim_right(text);
+  const auto nl = s.rfind('\n');
+  return nl == std::string::npos ? s : s.substr(nl + 1);
 }
 
 std::string fmt_duration(double s) {
@@ -130,6 +142,7 @@ class Engine {
   void heartbeat();
   void print_event(const std::string& line);
   void draw_progress(bool force);
+  void stop_for_resource(const std::string& message);
 
   const CampaignOptions& o_;
   const Study& study_;
@@ -142,12 +155,21 @@ class Engine {
   int jobs_ = 1;
   bool tty_ = false;
   bool stopping_ = false;
+  std::string resource_stop_;  // what ran out; non-empty: start no new task
   std::map<pid_t, Child> children_;
   int launched_ = 0, finished_runs_ = 0;
   clock_type::time_point t0_ = clock_type::now();
   clock_type::time_point last_draw_{}, last_beat_{}, last_takeover_{};
   std::string last_line_;
 };
+
+void Engine::stop_for_resource(const std::string& message) {
+  if (!resource_stop_.empty()) return;
+  resource_stop_ = message;
+  print_event(fmt::format("stopping: {}\n  no new task starts; the {} running finish or checkpoint. "
+                          "What is done is kept: free the resource, then run the same command again.",
+                          message, children_.size()));
+}
 
 void Engine::print_event(const std::string& line) {
   if (o_.quiet) return;
@@ -215,6 +237,7 @@ void Engine::launch(const ClaimedTask& t) {
             "--threads", threads};
   }
   int err = ::open(c.stderr_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (err < 0 && is_resource_errno(errno)) throw_io_error(c.stderr_path + ": cannot open", errno);
   if (err < 0)
     throw std::runtime_error(fmt::format("{}: cannot open ({})", c.stderr_path, std::strerror(errno)));
   std::string header = fmt::format("=== attempt {} (engine pid {})\n", t.attempt, me_.pid);
@@ -227,8 +250,10 @@ void Engine::launch(const ClaimedTask& t) {
   const pid_t parent = getpid();
   pid_t pid = fork();
   if (pid < 0) {
+    const int e = errno;
     ::close(err);
-    throw std::runtime_error(fmt::format("fork failed: {}", std::strerror(errno)));
+    if (e == EAGAIN || e == ENOMEM) throw ResourceError(fmt::format("fork failed: {}", std::strerror(e)));
+    throw std::runtime_error(fmt::format("fork failed: {}", std::strerror(e)));
   }
   if (pid == 0) {
     // Child: own process group (a terminal's Ctrl-C reaches only the engine, which forwards
@@ -333,7 +358,7 @@ void Engine::finish(Child& c, int status, const rusage& ru) {
           o.status = "done";
         }
       } catch (const std::exception& e) {
-        o.failure_class = "lost_result";
+        o.failure_class = is_resource_failure(e) ? "resource" : "lost_result";
         o.failure_message = e.what();
         retryable = true;
       }
@@ -347,6 +372,9 @@ void Engine::finish(Child& c, int status, const rusage& ru) {
         o.failure_class = "interrupted";
         o.failure_message = "checkpointed on request";
       }
+    } else if (code == kExitResource) {
+      o.failure_class = "resource";
+      o.failure_message = last_line(o.stderr_tail);
     } else if (code == kExitBadInput) {
       o.failure_class = "bad_input";
       o.failure_message = "the child rejected its input (see stderr_tail)";
@@ -361,6 +389,9 @@ void Engine::finish(Child& c, int status, const rusage& ru) {
       o.failure_class = "timeout";
       o.failure_message = fmt::format("exceeded --timeout-s {}; killed by {}", o_.timeout_s, signal_name(sig));
       retryable = true;
+    } else if (sig == SIGXFSZ) {
+      o.failure_class = "resource";
+      o.failure_message = "killed by SIGXFSZ: a file reached the file size limit (ulimit -f)";
     } else if (c.reason == Reason::interrupt) {
       o.status = "interrupted";
       o.failure_class = "interrupted";
@@ -370,6 +401,12 @@ void Engine::finish(Child& c, int status, const rusage& ru) {
       o.failure_message = fmt::format("killed by {}", signal_name(sig));
       retryable = true;
     }
+  }
+  if (o.failure_class == "resource") {
+    // Not the task's fault and not counted against --max-attempts: it waits, resumable, for
+    // the next engine after the resource is back.
+    o.status = "interrupted";
+    stop_for_resource(fmt::format("{}: {}", what, o.failure_message));
   }
   if (o.status.empty()) {
     // A failure: retry if the class allows and attempts remain (interruptions do not count).
@@ -404,12 +441,13 @@ void Engine::finish(Child& c, int status, const rusage& ru) {
     int n = store_.fail_runs_of_packing(c.task.id, o.failure_message + ": " + o.stderr_tail);
     blocked = fmt::format("; {} runs cannot start", n);
   }
-  std::string tail = o.stderr_tail;
-  while (!tail.empty() && (tail.back() == '\n' || tail.back() == ' ')) tail.pop_back();
+  std::string tail = trim_right(o.stderr_tail);
   if (tail.size() > 300) tail = "..." + tail.substr(tail.size() - 300);
   std::string line;
   if (o.status == "done")
     line = fmt::format("{} done in {}", what, fmt_duration(o.wall_s));
+  else if (o.failure_class == "resource")
+    return;  // stop_for_resource said it
   else if (o.status == "interrupted")
     line = fmt::format("{} interrupted (checkpointed)", what);
   else
@@ -464,11 +502,22 @@ CampaignReport Engine::run() {
         last_takeover_ = now;
       }
       bool idle = false;
-      if (!stopping_) {
-        while (static_cast<int>(children_.size()) < jobs_) {
+      if (!stopping_ && resource_stop_.empty()) {
+        while (static_cast<int>(children_.size()) < jobs_ && resource_stop_.empty()) {
           auto t = store_.claim_next(study_.name, me_);
           if (!t) break;
-          launch(*t);
+          try {
+            launch(*t);
+          } catch (const std::exception& e) {
+            if (!is_resource_failure(e)) throw;
+            AttemptOutcome o;
+            o.status = "interrupted";
+            o.failure_class = "resource";
+            o.failure_message = fmt::format("starting it: {}", e.what());
+            (void)store_.finish_attempt(*t, me_, o, nullptr, nullptr, nullptr);
+            stop_for_resource(fmt::format("{} {}: {}", t->kind == TaskKind::run ? "run" : "packing",
+                                          t->id.substr(0, 12), o.failure_message));
+          }
         }
         if (children_.empty()) {
           if (store_.foreign_running(study_.name, me_) == 0) break;
@@ -508,11 +557,14 @@ CampaignReport Engine::run() {
   if (tty_) std::fputs("\r\033[K", stderr);
   rep.counts = store_.counts(study_.name);
   rep.launched = launched_;
+  rep.resource_stop = resource_stop_;
   if (!o_.quiet) {
     double elapsed = std::chrono::duration<double>(clock_type::now() - t0_).count();
     std::fprintf(stderr, "[%s] %s in %s (%d processes started)%s\n", study_.name.c_str(),
                  status_text(rep.counts).c_str(), fmt_duration(elapsed).c_str(), launched_,
-                 rep.interrupted ? "; interrupted: run the same command again to resume" : "");
+                 rep.interrupted ? "; interrupted: run the same command again to resume" :
+                 !rep.resource_stop.empty() ? "; stopped early, out of a resource (above): run the "
+                                              "same command again once it is back" : "");
   }
   return rep;
 }

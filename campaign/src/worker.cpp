@@ -14,18 +14,20 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <new>
 #include <sstream>
+#include <system_error>
 
 #include <fmt/format.h>
 
 #include "sinter/campaign/study.hpp"
+#include "sinter/binary_io.hpp"
 #include "sinter/configuration.hpp"
 #include "sinter/packing_generator.hpp"
-#include "sinter/binary_io.hpp"
-
-namespace fs = std::filesystem;
 
 #include "json_reader.hpp"
+
+namespace fs = std::filesystem;
 
 namespace sinter::campaign {
 
@@ -189,8 +191,15 @@ namespace {
 // Maps what a child throws to its exit code, with the message on stderr for the engine's tail.
 template <class F>
 int guarded(const char* name, const std::string& params_path, F&& body) {
+  auto resource = [name](const char* what) {
+    // One line the engine shows as the failure message.
+    std::fprintf(stderr, "sinter %s: out of a resource: %s\n", name, what);
+    return kExitResource;
+  };
   try {
     return body();
+  } catch (const std::bad_alloc&) {
+    return resource("out of memory (std::bad_alloc)");
   } catch (const InputError& e) {
     std::fprintf(stderr, "sinter %s: bad input: %s\n", name, e.what());
     return kExitBadInput;
@@ -198,11 +207,18 @@ int guarded(const char* name, const std::string& params_path, F&& body) {
     std::fprintf(stderr, "sinter %s: bad input: %s: %s\n", name, params_path.c_str(), e.what());
     return kExitBadInput;
   } catch (const std::exception& e) {
+    if (is_resource_failure(e)) return resource(e.what());
     std::fprintf(stderr, "sinter %s: error: %s\n", name, e.what());
     return kExitInternal;
   }
 }
 }  // namespace
+
+bool is_resource_failure(const std::exception& e) {
+  if (dynamic_cast<const ResourceError*>(&e) || dynamic_cast<const std::bad_alloc*>(&e)) return true;
+  const auto* s = dynamic_cast<const std::system_error*>(&e);  // std::filesystem errors among them
+  return s && s->code().category() != std::iostream_category() && is_resource_errno(s->code().value());
+}
 
 int run_one(const RunOneOptions& o) {
   const fs::path dir = o.dir;
@@ -213,6 +229,8 @@ int run_one(const RunOneOptions& o) {
     fs::create_directories(dir);
     // One child per run at a time: an orphan of a killed engine may still be checkpointing.
     int lock = ::open((dir / "lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (lock < 0 && is_resource_errno(errno))
+      throw_io_error((dir / "lock").string() + ": cannot open", errno);
     if (lock < 0 || ::flock(lock, LOCK_EX) != 0)
       throw std::runtime_error(fmt::format("{}: cannot lock ({})", (dir / "lock").string(),
                                            std::strerror(errno)));

@@ -27,9 +27,20 @@ ByteReader::ByteReader(std::string data, std::string what, bool has_checksum)
   data_ = body;
 }
 
+bool is_resource_errno(int err) {
+  return err == ENOSPC || err == EDQUOT || err == EFBIG || err == ENOMEM || err == EMFILE ||
+         err == ENFILE;
+}
+
+void throw_io_error(const std::string& message, int err) {
+  const std::string text = message + " (" + std::strerror(err) + ")";
+  if (is_resource_errno(err)) throw ResourceError(text);
+  throw InputError(text);
+}
+
 std::string read_file_bytes(const std::string& path, std::uint64_t max_bytes, const char* kind) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open for reading (" + std::strerror(errno) + ")");
+  if (!in) throw_io_error(path + ": cannot open for reading", errno);
   auto too_large = [&] {
     return InputError(path + ": larger than the limit of " + std::to_string(max_bytes) +
                       " bytes for a " + kind);
@@ -44,7 +55,7 @@ std::string read_file_bytes(const std::string& path, std::uint64_t max_bytes, co
     if (out.size() + std::uint64_t(in.gcount()) > max_bytes) throw too_large();
     out.append(buf, std::size_t(in.gcount()));
   }
-  if (in.bad()) throw InputError(path + ": read error (" + std::strerror(errno) + ")");
+  if (in.bad()) throw_io_error(path + ": read error", errno);
   return out;
 }
 

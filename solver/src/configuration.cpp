@@ -293,12 +293,12 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
   const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
   std::string tmpl = path + ".tmp.XXXXXX";
   const int fd = ::mkstemp(tmpl.data());
-  if (fd < 0) throw InputError(path + ": cannot create a temporary file beside it (" + std::strerror(errno) + ")");
+  if (fd < 0) throw_io_error(path + ": cannot create a temporary file beside it", errno);
   auto fail = [&](const char* what) {
     const int e = errno;
     ::close(fd);
     ::unlink(tmpl.c_str());
-    throw InputError(path + ": " + what + " (" + std::strerror(e) + ")");
+    throw_io_error(path + ": " + what, e);
   };
   std::size_t off = 0;
   while (off < bytes.size()) {
@@ -314,12 +314,12 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
   if (::close(fd) != 0) {
     const int e = errno;
     ::unlink(tmpl.c_str());
-    throw InputError(path + ": close failed (" + std::strerror(e) + ")");
+    throw_io_error(path + ": close failed", e);
   }
   if (::rename(tmpl.c_str(), path.c_str()) != 0) {
     const int e = errno;
     ::unlink(tmpl.c_str());
-    throw InputError(path + ": rename into place failed (" + std::strerror(e) + ")");
+    throw_io_error(path + ": rename into place failed", e);
   }
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
   if (dfd >= 0) {  // make the rename durable; best effort

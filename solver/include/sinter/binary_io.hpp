@@ -95,4 +95,9 @@ inline constexpr std::uint64_t kMaxParticles = 100000000;
 std::string read_file_bytes(const std::string& path, std::uint64_t max_bytes = kMaxCheckpointBytes,
                             const char* kind = "checkpoint");
 
+// ENOSPC, EDQUOT, EFBIG (ulimit -f), ENOMEM, EMFILE, ENFILE: the resource failures.
+bool is_resource_errno(int err);
+// Throws "<message> (<strerror(err)>)" as ResourceError for a resource errno, else InputError.
+[[noreturn]] void throw_io_error(const std::string& message, int err);
+
 }  // namespace sinter

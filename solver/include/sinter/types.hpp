@@ -20,6 +20,12 @@ struct InputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Thrown when the machine ran out of something (disk space, the file size limit, memory, file
+// descriptors): nothing is wrong with the input, and the same work succeeds once it is back.
+struct ResourceError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 // Minimum image of a separation in a periodic cube of edge L.
 inline Vec3 minimum_image(Vec3 d, double L) {
   for (int k = 0; k < 3; ++k) d[k] -= L * std::nearbyint(d[k] / L);

@@ -29,8 +29,12 @@ struct CampaignReport {
   StatusCounts counts;
   int launched = 0, skipped_done = 0;
   bool interrupted = false;
+  std::string resource_stop;  // what ran out, when the engine stopped early for it
   std::string db_path, workdir;
-  int exit_code() const { return interrupted ? 130 : (counts.failed > 0 ? 1 : 0); }
+  // 75 (EX_TEMPFAIL): stopped for a resource; the same command later finishes the campaign.
+  int exit_code() const {
+    return interrupted ? 130 : !resource_stop.empty() ? 75 : (counts.failed > 0 ? 1 : 0);
+  }
 };
 
 // Validates the study first (nothing is created for a bad study), then runs what is not done.

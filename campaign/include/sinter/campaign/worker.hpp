@@ -19,6 +19,7 @@ namespace sinter::campaign {
 inline constexpr int kExitInterrupted = 75;  // checkpointed on SIGTERM/SIGINT; resume later
 inline constexpr int kExitBadInput = 65;     // bad parameters/packing: retrying cannot help
 inline constexpr int kExitInternal = 70;     // an unexpected exception
+inline constexpr int kExitResource = 74;     // out of disk, file size, memory or descriptors: retry later
 
 struct RunOneOptions {
   std::string params_path, packing_path, dir;
@@ -48,5 +49,9 @@ struct RunResult {
 RunResult read_result(const std::string& path);
 
 std::string read_text_file(const std::string& path);
+
+// ResourceError, std::bad_alloc, or a std::system_error with a resource errno (ENOSPC, EFBIG,
+// ENOMEM, EMFILE, ...): the same work can succeed once the resource is back.
+bool is_resource_failure(const std::exception& e);
 
 }  // namespace sinter::campaign
