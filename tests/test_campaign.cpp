@@ -1,5 +1,6 @@
 // The `sinter campaign` CLI end to end on tiny real campaigns: bad input changes nothing, readers
 // during a campaign, two engines on one db, timeouts resumed from checkpoints, query/export/plot.
+#include <algorithm>
 #include <atomic>
 
 #include "sinter/campaign/store.hpp"
@@ -149,6 +150,70 @@ TEST(CampaignCli, TwoEnginesOnOneDbNeverRunTheSameRunTwice) {
   auto v = run_sinter({"campaign", "verify", "--db", db}, t.path);
   EXPECT_EQ(v.exit_code, 0) << v.out << v.err;
   EXPECT_NE(v.out.find("ok"), std::string::npos);
+}
+
+namespace {
+// Everything a campaign computed, as text, without wall-clock times and process ids.
+std::string computed(const std::string& db_path) {
+  Db db = Db::open(db_path, OpenMode::read_only);
+  std::ostringstream out;
+  for (const char* sql :
+       {"SELECT run_id, status, time_to_070_s, time_to_075_s, final_density, final_mean_z, "
+        "final_time_s, steps, stop_reason, law_evaluations, cg_iterations_total FROM summaries "
+        "ORDER BY run_id",
+        "SELECT run_id, seq, step, t_s, density, mean_z, box_m, contacts, solver_iterations, "
+        "z_histogram FROM curves ORDER BY run_id, seq",
+        "SELECT packing_id, status, n_particles, seed FROM packings ORDER BY packing_id"}) {
+    auto st = db.prepare(sql);
+    while (st.step()) {
+      for (int k = 0; k < st.columns(); ++k) out << (st.is_null(k) ? "NULL" : st.text(k)) << '|';
+      out << '\n';
+    }
+  }
+  return out.str();
+}
+}  // namespace
+
+// Issue 14 item 5: two engines started at the same moment on one db and a reader querying all
+// the time: each run done exactly once, no "database is locked" reaches anyone, and the db holds
+// what a single engine computes.
+TEST(CampaignCli, TwoEnginesAndAReaderAtOnceEqualOneEngine) {
+  TempDir t("two-equal");
+  const std::string study = t.file("eq.json"), db = t.file("eq.db"), single = t.file("single.db");
+  write_text(study, tiny_study_json("eq", 2, 0.62, 0.004));
+  std::vector<std::string> args{"campaign", "run", study, "--db", db, "--jobs", "1", "--checkpoint-s", "0.3"};
+  pid_t a = spawn_sinter(args, t.file("a.out"), t.file("a.err"));
+  pid_t b = spawn_sinter(args, t.file("b.out"), t.file("b.err"));
+  int sa = 0, sb = 0, reads = 0;
+  bool a_done = false, b_done = false;
+  std::string reader_errors;
+  while (!(a_done && b_done)) {
+    a_done = a_done || waitpid(a, &sa, WNOHANG) == a;
+    b_done = b_done || waitpid(b, &sb, WNOHANG) == b;
+    if (!fs::exists(db)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      continue;
+    }
+    auto q = run_sinter({"query", db, "SELECT status, count(*) FROM runs GROUP BY status"}, t.path);
+    if (q.exit_code == 0) ++reads;
+    else if (q.err.find("empty database") == std::string::npos) reader_errors += q.err;
+  }
+  EXPECT_TRUE(WIFEXITED(sa) && WEXITSTATUS(sa) == 0) << slurp(t.file("a.err"));
+  EXPECT_TRUE(WIFEXITED(sb) && WEXITSTATUS(sb) == 0) << slurp(t.file("b.err"));
+  EXPECT_EQ(reader_errors, "");
+  EXPECT_GT(reads, 4);
+  for (const char* f : {"a.err", "b.err", "a.out", "b.out"})
+    EXPECT_EQ(slurp(t.file(f)).find("locked"), std::string::npos) << f << ":\n" << slurp(t.file(f));
+  expect_campaign_complete(db, t.path / "eq.work", 8);
+  {
+    Db ro = Db::open(db, OpenMode::read_only);
+    EXPECT_EQ(scalar(ro, "SELECT count(*) FROM attempts"), 8 + 4);  // each task started once
+  }
+  auto one = run_sinter({"campaign", "run", study, "--db", single, "--jobs", "2", "--quiet"}, t.path);
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const std::string two_engines = computed(db);
+  EXPECT_GT(std::count(two_engines.begin(), two_engines.end(), '\n'), 8 + 4);
+  EXPECT_EQ(two_engines, computed(single));
 }
 
 // A per-attempt timeout stops the process group (SIGTERM, checkpoint); timeouts are retryable,
