@@ -352,3 +352,15 @@ TEST(StudyErrors, MissingFileIsNamed) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/x.json"), std::string::npos);
   }
 }
+
+// Found by fuzz_params: a number beyond double escaped as nlohmann's out_of_range, a message
+// without the file. Now it is malformed JSON of that file, like any other.
+TEST(StudyErrors, NumberBeyondDoubleIsMalformedJsonOfTheFile) {
+  std::string msg;
+  try {
+    load_study_text(R"({"name": "x", "seed": 1.1E666})", "big.json");
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  EXPECT_EQ(msg, "big.json: malformed JSON: number overflow parsing '1.1E666'");
+}

@@ -122,8 +122,10 @@ nlohmann::ordered_json parse_json_text(const std::string& text, const std::strin
   };
   try {
     return nlohmann::ordered_json::parse(text, callback);
-  } catch (const nlohmann::json::parse_error& e) {
-    // e.what() is "[json.exception.parse_error.101] parse error at line L, column C: ...".
+  } catch (const nlohmann::json::exception& e) {
+    // e.what() is "[json.exception.parse_error.101] parse error at line L, column C: ..." or,
+    // for a number beyond double (found by fuzz_params), "[...out_of_range.406] number overflow
+    // parsing '1.1E666'".
     std::string msg = e.what();
     const auto at = msg.find("] ");
     if (at != std::string::npos) msg = msg.substr(at + 2);
