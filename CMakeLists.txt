@@ -11,6 +11,7 @@ endif()
 option(SINTER_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SINTER_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(SINTER_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+option(SINTER_BUILD_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang; instruments everything)" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -26,6 +27,13 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wno-unused-parameter -Wno-restrict
 if(SINTER_NATIVE)
   add_compile_options(-march=native)
 endif()
+if(SINTER_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SINTER_BUILD_FUZZ needs clang (cmake --preset fuzz)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Model version: part of every run's identity (campaign/). Bump when the physics changes results.
 set(SINTER_MODEL_VERSION "3")
@@ -40,6 +48,13 @@ if(SINTER_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+if(SINTER_BUILD_FUZZ)
+  # clang ignores law_pass.cpp's "#pragma GCC target": give that file the ISA flags instead
+  # (the harnesses never run the law pass, so no CPU can trip over them).
+  set_source_files_properties(solver/src/law_pass.cpp DIRECTORY solver
+    PROPERTIES COMPILE_OPTIONS "-mavx512f;-mavx2;-mfma")
+  add_subdirectory(fuzz)
 endif()
 if(SINTER_BUILD_BENCH)
   find_package(benchmark QUIET)
