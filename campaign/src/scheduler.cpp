@@ -166,9 +166,10 @@ class Engine {
 void Engine::stop_for_resource(const std::string& message) {
   if (!resource_stop_.empty()) return;
   resource_stop_ = message;
-  print_event(fmt::format("stopping: {}\n  no new task starts; the {} running finish or checkpoint. "
-                          "What is done is kept: free the resource, then run the same command again.",
-                          message, children_.size()));
+  print_event(fmt::format("stopping: {}\n  no new task starts; tasks already running finish or "
+                          "checkpoint. What is done is kept: free the resource, then run the same "
+                          "command again.",
+                          message));
 }
 
 void Engine::print_event(const std::string& line) {
