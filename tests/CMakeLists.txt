@@ -20,8 +20,10 @@ foreach(src ${TEST_SOURCES})
     target_link_libraries(${name} PRIVATE sinter_solver GTest::gtest_main)
   endif()
   # ctest -j2 runs two 2-thread tests on 2 cores: spinning OpenMP barriers would stall them.
+  # A GTEST_SKIP shows as "Skipped" in ctest's summary, not as "Passed".
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=passive")
+    PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=passive"
+    SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endforeach()
 
 # The equilibrium-surface generator (tools/surfaces/, Python + Surface Evolver): a coarse case.

@@ -21,8 +21,8 @@ cp fuzz/params.json "$seeds/params/"
 printf '{"material": {"contact_eta": 1.1}, "stop": {"density": 0.7}}' > "$seeds/params/p2.json"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-"$sinter" pack --quiet --n 100 --density 0.556 --z0 5 --seed 1 --out "$work/p.sinp"
-"$sinter" pack --quiet --n 100 --density 0.556 --z0 5 --seed 1 --out "$work/p.xyz"
+"$sinter" pack --quiet --n 100 --density 0.556 --z0 5 --seed 1 --out "$work/p.sinp" 2>/dev/null
+"$sinter" pack --quiet --n 100 --density 0.556 --z0 5 --seed 1 --out "$work/p.xyz" 2>/dev/null
 # The harnesses append the SHA-256 trailer themselves: seed them with the body.
 head -c -32 "$work/p.sinp" > "$seeds/configuration/p.sinp.body"
 cp "$work/p.xyz" "$seeds/configuration/"
@@ -39,5 +39,9 @@ for h in "${harnesses[@]}"; do
   # -rss_limit_mb: the size limits are in the GiB; the fuzzer must not find "big input = OOM".
   nice -n 19 build/fuzz/fuzz/fuzz_$h "$corpus" "$seeds/$h" -max_total_time="$seconds" \
     -artifact_prefix="$findings/" -timeout=10 -rss_limit_mb=2048 \
-    -print_final_stats=1 2>&1 | tee build/fuzz/$h.log | grep -E "^#[0-9]+ +(DONE|INITED)|stat::|ERROR|Test unit written" || true
+    -print_final_stats=1 > build/fuzz/$h.log 2>&1 &
+  pid=$!
+  wait $pid || true
+  rm -f /dev/shm/sinter-fuzz-$pid.*  # the harness's input file (fuzz/readers.hpp)
+  grep -E "^#[0-9]+[[:space:]]+(DONE|INITED)|stat::|ERROR|Test unit written" build/fuzz/$h.log || true
 done
