@@ -293,7 +293,8 @@ TEST(StudyErrors, EachClassOfBadInputNamesFileAndPointer) {
 
 TEST(Study, TableContentIsPartOfTheRunIdentity) {
   // Same parameters, same table path; one digit of the table changed: every run is new.
-  const std::string path = testing::TempDir() + "/sinter_table_identity.csv";
+  const sinter::test::TempDir tmp("table");
+  const std::string path = tmp.file("sinter_table_identity.csv");
   std::ifstream in(std::string(SINTER_DATA_DIR) + "/psi60.csv");
   std::stringstream table;
   table << in.rdbuf();
