@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "sinter/campaign/study.hpp"
+#include "support/temp_dir.hpp"
 
 using namespace sinter;
 using namespace sinter::campaign;
@@ -180,10 +181,8 @@ TEST(Study, PlanTableHasARowPerRunAndAColumnPerAxis) {
 }
 
 TEST(StudyErrors, MalformedJsonGivesFileLineAndColumn) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("sinter-test-study-" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "broken.json").string();
+  const sinter::test::TempDir dir("study");
+  const std::string path = dir.file("broken.json");
   std::ofstream(path) << "{\n  \"name\": \"t\",\n  \"axes\": {\"z0\": [4,]}\n}\n";
   std::string msg;
   try {
@@ -191,7 +190,6 @@ TEST(StudyErrors, MalformedJsonGivesFileLineAndColumn) {
   } catch (const InputError& e) {
     msg = e.what();
   }
-  std::filesystem::remove_all(dir);
   EXPECT_NE(msg.find(path + ": malformed JSON"), std::string::npos) << msg;
   EXPECT_NE(msg.find("line 3, column 21"), std::string::npos) << msg;
 }
@@ -295,7 +293,8 @@ TEST(StudyErrors, EachClassOfBadInputNamesFileAndPointer) {
 
 TEST(Study, TableContentIsPartOfTheRunIdentity) {
   // Same parameters, same table path; one digit of the table changed: every run is new.
-  const std::string path = testing::TempDir() + "/sinter_table_identity.csv";
+  const sinter::test::TempDir tmp("table");
+  const std::string path = tmp.file("sinter_table_identity.csv");
   std::ifstream in(std::string(SINTER_DATA_DIR) + "/psi60.csv");
   std::stringstream table;
   table << in.rdbuf();
@@ -332,10 +331,8 @@ TEST(StudyErrors, SchemaDirectoryCanBeOverriddenAndMustExist) {
 }
 
 TEST(StudyErrors, ParamsFilesAreParsedStrictly) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("sinter-test-params-" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "p.json").string();
+  const sinter::test::TempDir dir("params");
+  const std::string path = dir.file("p.json");
   std::ofstream(path) << R"({"stop": {"density": 0.8, "density": 0.85}})";
   std::string msg;
   try {
@@ -345,7 +342,6 @@ TEST(StudyErrors, ParamsFilesAreParsedStrictly) {
   }
   std::ofstream(path) << R"({"stop": {"density": 0.85}})";
   EXPECT_EQ(simulation_params_from_json(parse_json_file(path), path).stop.density, 0.85);
-  std::filesystem::remove_all(dir);
   EXPECT_NE(msg.find(path + ": /stop/density: expected each key once"), std::string::npos) << msg;
 }
 
@@ -356,4 +352,16 @@ TEST(StudyErrors, MissingFileIsNamed) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/x.json"), std::string::npos);
   }
+}
+
+// Found by fuzz_params: a number beyond double escaped as nlohmann's out_of_range, a message
+// without the file. Now it is malformed JSON of that file, like any other.
+TEST(StudyErrors, NumberBeyondDoubleIsMalformedJsonOfTheFile) {
+  std::string msg;
+  try {
+    load_study_text(R"({"name": "x", "seed": 1.1E666})", "big.json");
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  EXPECT_EQ(msg, "big.json: malformed JSON: number overflow parsing '1.1E666'");
 }
