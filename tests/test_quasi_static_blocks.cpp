@@ -323,6 +323,42 @@ TEST(LawPass, VectorKernelsEqualBaselineToRoundOff) {
       }
 }
 
+TEST(LawPass, LeverArmsAreClampedToTheCentreDistance) {
+  // MODEL.md section 4: a_i = (r^2 + r_i^2 - r_j^2) / 2r within [0, r]. A small sphere sunk into
+  // a big one (r_j^2 > r^2 + r_i^2) gets a_i = 0: the neck plane through its centre, so it turns
+  // with its host instead of on a lever arm of microns; the mirror case gets a_i = r; a pair the
+  // tables describe keeps the formula bit for bit. Every kernel the CPU has.
+  const std::vector<double> radius = {10e-9, 100e-9, 75e-9, 75e-9};
+  const std::vector<int> z = {1, 1, 1, 1};
+  auto pair = [](int i, int j, double rij) { return ContactGeometry{i, j, Vec3(rij, 0, 0), rij}; };
+  const std::vector<ContactGeometry> contacts = {pair(0, 1, 20e-9), pair(1, 0, 20e-9), pair(2, 3, 140e-9), pair(0, 2, 50e-9),
+                                                 pair(0, 1, 20e-9), pair(1, 0, 20e-9), pair(2, 3, 140e-9), pair(0, 2, 50e-9),
+                                                 pair(0, 1, 20e-9)};  // 9: vector lanes and the remainder
+  std::vector<LawKernel> kernels = {LawKernel::baseline};
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) kernels.push_back(LawKernel::avx2);
+  if (__builtin_cpu_supports("avx512f")) kernels.push_back(LawKernel::avx512);
+  const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, shipped_equilibrium_surfaces(), 1500, 1);
+  for (LawKernel kernel : kernels) {
+    QuasiStaticSystem sys;
+    sys.law_kernel = kernel;
+    sys.assemble_law(contacts, radius, z, law, 1e-9, 1);
+    for (std::size_t k = 0; k < contacts.size(); ++k) {
+      const ContactRow& r = sys.rows()[k];
+      const double rij = contacts[k].rij, ri = radius[contacts[k].i], rj = radius[contacts[k].j];
+      const double raw = (rij * rij + ri * ri - rj * rj) / (2 * rij);
+      EXPECT_GE(r.ai, 0) << k;
+      EXPECT_LE(r.ai, rij) << k;
+      EXPECT_DOUBLE_EQ(r.ai + r.aj, rij) << k;
+      if (raw < 0) EXPECT_EQ(r.ai, 0) << k;          // sunk small sphere i
+      else if (raw > rij) EXPECT_EQ(r.aj, 0) << k;   // sunk small sphere j
+      else EXPECT_NEAR(r.ai, raw, 1e-13 * rij) << k;  // unclamped: the formula to round-off
+    }
+    EXPECT_EQ(sys.rows()[0].ai, 0);   // 10 nm in 100 nm at 20 nm: raw a_i = -237 nm
+    EXPECT_EQ(sys.rows()[1].aj, 0);   // the same pair, named the other way round
+    EXPECT_NEAR(sys.rows()[2].ai, 70e-9, 1e-21);  // equal spheres: half the distance
+  }
+}
+
 TEST(Incidence, CountsFromZOrFromTheRowsGiveTheSameSystem) {
   // The incidence ranges come from z when it counts each particle's contacts; counts with the
   // right sum but the wrong split (or a negative one) must fall back to counting the rows. With

@@ -2,6 +2,7 @@
 
 #include <immintrin.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 
@@ -34,7 +35,9 @@ inline ContactRow make_row(const ContactGeometry& g, double inv, double ai, doub
     const std::array<double, 2>& zc = zw[zi[g.i] + zi[g.j]];
     const ContactCoefficients k = law.evaluate_weighted(ri, rj, rij, zc[0], zc[1]);
     const double inv = 1 / rij;
-    const double ai = (rij * rij + ri * ri - rj * rj) * 0.5 * inv;
+    // Lever arm to the contact plane, clamped to [0, r_ij] (MODEL.md section 4: a sunk sphere
+    // turns with its host); inactive wherever the tables apply (s >= 1.5).
+    const double ai = std::min(std::max((rij * rij + ri * ri - rj * rj) * 0.5 * inv, 0.0), rij);
     row[c] = make_row(g, inv, ai, k.eta_n, k.eta_t);
     fa[c] = k.sintering_force_N;
     neck[c] = k.neck_ratio;
@@ -180,8 +183,8 @@ LawSums avx2_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1) 
     const __m256d fa = _mm256_mul_pd(_mm256_mul_pd(gamma, rs), F);
     // The row: unit normal, a_i = (r^2 + r_i^2 - r_j^2) / 2r, a_j = r - a_i.
     const __m256d inv = _mm256_div_pd(one, rij);
-    const __m256d ai = _mm256_mul_pd(
-        _mm256_mul_pd(_mm256_fnmadd_pd(rj, rj, _mm256_fmadd_pd(ri, ri, _mm256_mul_pd(rij, rij))), half), inv);
+    const __m256d ai = _mm256_min_pd(_mm256_max_pd(_mm256_mul_pd(
+        _mm256_mul_pd(_mm256_fnmadd_pd(rj, rj, _mm256_fmadd_pd(ri, ri, _mm256_mul_pd(rij, rij))), half), inv), zero), rij);
     __m256d r1[4], r2[4];
     transpose(_mm256_mul_pd(dx, inv), _mm256_mul_pd(dy, inv), _mm256_mul_pd(dz, inv), ai, r1);
     transpose(_mm256_sub_pd(rij, ai), eta_n, eta_t, zero, r2);
@@ -331,8 +334,8 @@ LawSums avx512_pass(const LawPassIn& in, const LawPassOut& out, long c0, long c1
     const __m512d fa = _mm512_mul_pd(_mm512_mul_pd(gamma, rs), F);
     // The row: unit normal, a_i = (r^2 + r_i^2 - r_j^2) / 2r, a_j = r - a_i.
     const __m512d inv = _mm512_div_pd(one, rij);
-    const __m512d ai = _mm512_mul_pd(
-        _mm512_mul_pd(_mm512_fnmadd_pd(rj, rj, _mm512_fmadd_pd(ri, ri, _mm512_mul_pd(rij, rij))), half), inv);
+    const __m512d ai = _mm512_min_pd(_mm512_max_pd(_mm512_mul_pd(
+        _mm512_mul_pd(_mm512_fnmadd_pd(rj, rj, _mm512_fmadd_pd(ri, ri, _mm512_mul_pd(rij, rij))), half), inv), zero), rij);
     const __m512d q1[4] = {_mm512_mul_pd(dx, inv), _mm512_mul_pd(dy, inv), _mm512_mul_pd(dz, inv), ai};
     const __m512d q2[4] = {_mm512_sub_pd(rij, ai), eta_n, eta_t, zero};
     __m512d r1[4], r2[4];

@@ -1,5 +1,7 @@
 #include "sinter/reference.hpp"
 
+#include <algorithm>
+
 namespace sinter::reference {
 
 std::vector<int> coordination(const std::vector<ContactGeometry>& contacts, std::size_t n) {
@@ -19,7 +21,7 @@ DenseSystem assemble(const std::vector<ContactGeometry>& contacts, const std::ve
     const double ri = radius[g.i], rj = radius[g.j];
     const ContactCoefficients k = law.evaluate(ri, rj, g.rij, z[g.i], z[g.j]);
     const Vec3 n = g.d / g.rij;
-    const double ai = (g.rij * g.rij + ri * ri - rj * rj) / (2 * g.rij), aj = g.rij - ai;
+    const double ai = std::clamp((g.rij * g.rij + ri * ri - rj * rj) / (2 * g.rij), 0.0, g.rij), aj = g.rij - ai;
     // v_rel = edot r_ij n + u_j - u_i - (a_i w_i + a_j w_j) x n;  -(a w) x n = a [n]x w.
     Eigen::Matrix3d nx;
     nx << 0, -n.z(), n.y(), n.z(), 0, -n.x(), -n.y(), n.x(), 0;
