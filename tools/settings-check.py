@@ -15,7 +15,7 @@ import os
 import sqlite3
 import sys
 
-from studydb import interpolate  # tools/studydb.py, shared by the study scripts
+from studydb import curve_errors  # tools/studydb.py, shared by the study scripts
 
 
 def main():
@@ -63,14 +63,7 @@ def main():
                 lines.append(f"| {r['setup']} | {r['z0']} | {label} | {r['status']} {r['failure'] or ''} | | | | | | | |")
                 continue
             t, d, z = curve(r["id"])
-            lo, hi = max(t[0], tr[0]), min(t[-1], tr[-1])
-            ref_by_t = list(zip(tr, dr))
-            drho = max((abs(di - interpolate(ref_by_t, ti)) for ti, di in zip(t, d) if lo <= ti <= hi), default=0.0)
-            dlo, dhi = max(min(d), min(dr)), min(max(d), max(dr))
-            # Z against density: reference curve sorted by density (densification is monotone).
-            ref_by_rho = sorted(zip(dr, zr))
-            dz = max((abs(zi - interpolate(ref_by_rho, di))
-                      for di, zi in zip(d, z) if dlo <= di <= dhi), default=0.0)
+            drho, dz = curve_errors(t, d, z, tr, dr, zr)
             terr = []
             for k in range(3):
                 if r["t"][k] is None or ref["t"][k] is None:

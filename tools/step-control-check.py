@@ -17,7 +17,7 @@ import re
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from studydb import interpolate  # noqa: E402  (tools/studydb.py)
+from studydb import curve_errors  # noqa: E402  (tools/studydb.py)
 
 
 def read(path):
@@ -67,12 +67,7 @@ def main():
             t, d, z, steps = read(by_label[label])
             wall, user = map(float, open(base + ".time").read().split()[:2])
             c = counters(base + ".log")
-            lo, hi = max(t[0], tr[0]), min(t[-1], tr[-1])
-            ref_by_t = list(zip(tr, dr))
-            drho = max((abs(di - interpolate(ref_by_t, ti)) for ti, di in zip(t, d) if lo <= ti <= hi), default=0)
-            ref_by_rho = sorted(zip(dr, zr))
-            dlo, dhi = max(min(d), min(dr)), min(max(d), max(dr))
-            dz = max((abs(zi - interpolate(ref_by_rho, di)) for di, zi in zip(d, z) if dlo <= di <= dhi), default=0)
+            drho, dz = curve_errors(t, d, z, tr, dr, zr)
             terr = [abs(x / y - 1) if x and y else float("nan")
                     for x, y in zip((time_to(t, d, lv) for lv in (0.75, 0.80, 0.85)), ref_t)]
             get = lambda k: str(c[k]) if k in c else "n/a"

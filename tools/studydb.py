@@ -78,6 +78,20 @@ def non_finite_counts(con, study):
     return n_samples, n_curve, n_summary
 
 
+def curve_errors(t, d, z, tr, dr, zr):
+    """Of a curve (t, density, Z) against a reference curve: max |rho(t) - rho_ref(t)| over the
+    common time range (reference interpolated linearly in time) and the largest
+    |Z(rho) - Z_ref(rho)| over the common density range (interpolated in density; densification
+    is monotone)."""
+    lo, hi = max(t[0], tr[0]), min(t[-1], tr[-1])
+    ref_by_t = list(zip(tr, dr))
+    drho = max((abs(di - interpolate(ref_by_t, ti)) for ti, di in zip(t, d) if lo <= ti <= hi), default=0.0)
+    dlo, dhi = max(min(d), min(dr)), min(max(d), max(dr))
+    ref_by_rho = sorted(zip(dr, zr))
+    dz = max((abs(zi - interpolate(ref_by_rho, di)) for di, zi in zip(d, z) if dlo <= di <= dhi), default=0.0)
+    return drho, dz
+
+
 def interpolate(points, t):
     """Linear interpolation of [(t, y)] (ascending t) at t; None outside the range."""
     if not points or t < points[0][0] or t > points[-1][0]:

@@ -67,8 +67,7 @@ void NeighborList::find_contacts(const std::vector<Vec3>& x, const std::vector<d
       const auto [i, j] = pairs_[k];
       const Vec3 d = minimum_image(x[j] - x[i], box_m);
       const double cut = eta_ * (r[i] + r[j]);
-      const double d2 = d.squaredNorm();
-      if (d2 < cut * cut) mine.push_back({i, j, d, std::sqrt(d2)});
+      if (d.squaredNorm() < cut * cut) mine.push_back(pair_geometry(i, j, d));
     }
   }
   out.clear();

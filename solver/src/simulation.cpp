@@ -156,8 +156,8 @@ struct Simulation::Impl {
   std::vector<std::pair<int, int>> chol_pairs;
   std::vector<Vec3> chol_x;
   double chol_box = 0, chol_t = 0, chol_excess_s = 0;
-  bool chol_made = false;
   long factorizations = 0;
+  bool factor_saved() const { return !chol_x.empty(); }  // a factor was made and not dropped
   long solves = 0, rejected_steps = 0;
 
   // Counters and outputs.
@@ -241,14 +241,22 @@ struct Simulation::Impl {
 
   // Contacts, coordination, law and solve at positions xs, box L, time ts. Returns false on failure.
   // Contacts, coordination and the assembled system (law, rows, rhs) at positions xs, box L, time ts.
+  // Coordination of the contacts cs and the system of the law at time ts on them, into zs and s
+  // (shared by the step's evaluation and the remaking of a saved factor: the same arithmetic).
+  void assemble_system(const std::vector<ContactGeometry>& cs, double L, double ts, double drag_rel,
+                       std::vector<int>& zs, QuasiStaticSystem& s) const {
+    zs.assign(n, 0);
+    for (const auto& c : cs) ++zs[c.i], ++zs[c.j];
+    const double mean_z = n ? 2.0 * cs.size() / n : 0;
+    const ContactLaw law = ContactLaw::at(params.material, params.model, *tables, program.at(ts), mean_z);
+    s.assemble(cs, r, zs, law, L * L * L, params.applied_pressure_Pa, drag_rel, Preconditioner::block_jacobi,
+               threads);
+  }
+
   bool assemble_at(const std::vector<Vec3>& xs, double L, double ts, double drag_rel) {
     list.find_contacts(xs, r, L, contacts, threads);
-    z.assign(n, 0);
-    for (const auto& c : contacts) ++z[c.i], ++z[c.j];
+    assemble_system(contacts, L, ts, drag_rel, z, sys);
     const double mean_z = n ? 2.0 * contacts.size() / n : 0;
-    const ContactLaw law = ContactLaw::at(params.material, params.model, *tables, program.at(ts), mean_z);
-    sys.assemble(contacts, r, z, law, L * L * L, params.applied_pressure_Pa, drag_rel,
-                 Preconditioner::block_jacobi, threads);
     law_evaluations += static_cast<long>(contacts.size());
     out_of_range_evaluations += sys.out_of_range;
     if (contacts.empty()) return fail(Failure::singular, "no contacts in the packing: nothing can sinter");
@@ -276,7 +284,6 @@ struct Simulation::Impl {
   }
   void drop_factor() {
     chol.reset();
-    chol_made = false;
     chol_pairs.clear();
     chol_x.clear();
     chol_excess_s = 0;
@@ -286,7 +293,7 @@ struct Simulation::Impl {
   // renewal (or was lost in a restore: then it is made again from its own state). Null when the
   // factorisation fails (CG falls back to block-Jacobi for this solve).
   const CholeskyPreconditioner* factor_for(const std::vector<Vec3>& xs, double L, double ts) {
-    if (chol_made && !chol.ready()) remake_factor();
+    if (factor_saved() && !chol.ready()) remake_factor();
     if (!chol.ready() || chol_excess_s > factor_cost_s()) {
       chol_pairs.resize(contacts.size());
       for (std::size_t c = 0; c < contacts.size(); ++c) chol_pairs[c] = {contacts[c].i, contacts[c].j};
@@ -294,7 +301,6 @@ struct Simulation::Impl {
       chol_box = L;
       chol_t = ts;
       chol_excess_s = 0;
-      chol_made = true;
       ++factorizations;
       if (!chol.factorize(sys)) drop_factor();  // not positive definite to CHOLMOD: block-Jacobi
     }
@@ -304,19 +310,14 @@ struct Simulation::Impl {
   // The system of the factor's saved state assembled again (same contacts, law and arithmetic).
   void remake_factor() {
     std::vector<ContactGeometry> cs(chol_pairs.size());
-    std::vector<int> zc(n, 0);
     for (std::size_t c = 0; c < chol_pairs.size(); ++c) {
       const auto [i, j] = chol_pairs[c];
-      const Vec3 d = minimum_image(chol_x[j] - chol_x[i], chol_box);
-      cs[c] = {i, j, d, std::sqrt(d.squaredNorm())};
-      ++zc[i], ++zc[j];
+      cs[c] = pair_geometry(i, j, minimum_image(chol_x[j] - chol_x[i], chol_box));
     }
-    const double mean_z = n ? 2.0 * cs.size() / n : 0;
-    const ContactLaw law = ContactLaw::at(params.material, params.model, *tables, program.at(chol_t), mean_z);
+    std::vector<int> zc;
     QuasiStaticSystem s0;
     s0.law_kernel = sys.law_kernel;
-    s0.assemble(cs, r, zc, law, chol_box * chol_box * chol_box, params.applied_pressure_Pa,
-                params.quasi_static.background_drag, Preconditioner::block_jacobi, threads);
+    assemble_system(cs, chol_box, chol_t, params.quasi_static.background_drag, zc, s0);
     chol.factorize(s0);
   }
 
@@ -735,7 +736,6 @@ struct Simulation::Impl {
     w.put(dt_next);
     w.put(solves);
     w.put(rejected_steps);
-    w.put(chol_made);
     w.put_vector(chol_pairs);
     w.put_vector(chol_x);
     w.put(chol_box);
@@ -797,14 +797,13 @@ struct Simulation::Impl {
     dt_next = rd.get<double>();
     solves = rd.get<long>();
     rejected_steps = rd.get<long>();
-    chol_made = rd.get<bool>();
     chol_pairs = rd.get_vector<std::pair<int, int>>();
     chol_x = rd.get_vector<Vec3>();
     chol_box = rd.get<double>();
     chol_t = rd.get<double>();
     chol_excess_s = rd.get<double>();
     factorizations = rd.get<long>();
-    if (chol_made && (chol_x.size() != std::size_t(n) ||
+    if (factor_saved() && (chol_x.size() != std::size_t(n) ||
                       std::any_of(chol_pairs.begin(), chol_pairs.end(), [&](const auto& p) {
                         return p.first < 0 || p.second < 0 || p.first >= n || p.second >= n;
                       })))

@@ -3,6 +3,7 @@
 // box: pairs are kept with a per-pair cutoff eta (r_i + r_j) + skin, and the list is rebuilt
 // when the largest non-affine displacement or the box strain since the build could let an
 // unlisted pair come within eta (r_i + r_j) (see needs_rebuild()).
+#include <cmath>
 #include <vector>
 
 #include "sinter/cell_list.hpp"
@@ -15,6 +16,10 @@ struct ContactGeometry {
   Vec3 d;        // x_j - x_i, minimum image
   double rij;    // |d|
 };
+
+// The pair (i, j) with separation d = x_j - x_i (minimum image): what find_contacts records, and
+// what a saved contact set is rebuilt from (the same arithmetic, bit for bit).
+inline ContactGeometry pair_geometry(int i, int j, const Vec3& d) { return {i, j, d, std::sqrt(d.squaredNorm())}; }
 
 class NeighborList {
  public:
