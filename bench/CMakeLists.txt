@@ -5,5 +5,6 @@ foreach(src ${BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE sinter_solver benchmark::benchmark)
 endforeach()
 # One-off probe of the preconditioners on a packing file (not a Google Benchmark).
-add_executable(precond_probe precond_probe.cpp)
+# The smoothed aggregation prototype lives here: measured, it lost to block-Jacobi (benchmarks 13).
+add_executable(precond_probe precond_probe.cpp aggregation_preconditioner.cpp)
 target_link_libraries(precond_probe PRIVATE sinter_solver)

@@ -1,11 +1,13 @@
 // The first quasi-static solve of a packing with each preconditioner: iterations, times, and for
 // the sparse Cholesky its analysis, factorisation, fill and memory. Prints one line per method.
-//   precond_probe PACKING.sinp [tolerance=1e-4] [threads=1] [methods=bj,chol]
+//   precond_probe PACKING.sinp [tolerance=1e-4] [threads=1] [methods=bj,chol,amg]
+// amg variants by environment: AMG_SMOOTH=0|1, AMG_SWEEPS, AMG_COARSE, AMG_THETA.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 
+#include "aggregation_preconditioner.hpp"
 #include "sinter/cholesky_preconditioner.hpp"
 #include "sinter/configuration.hpp"
 #include "sinter/contact_law.hpp"
@@ -48,6 +50,29 @@ int main(int argc, char** argv) {
     const SolveReport r = solve(sys, q, tol, 100000);
     std::printf("block_jacobi iterations %d residual %.2e solve_s %.3f\n", r.iterations, r.residual, since(t0));
     ref = q;
+  }
+  if (methods.find("amg") != std::string::npos) {
+    AggregationOptions o;
+    if (const char* e = std::getenv("AMG_SMOOTH")) o.smooth_prolongator = std::atoi(e) != 0;
+    if (const char* e = std::getenv("AMG_SWEEPS")) o.smoothing_sweeps = std::atoi(e);
+    if (const char* e = std::getenv("AMG_COARSE")) o.coarse_dofs = std::atol(e);
+    if (const char* e = std::getenv("AMG_THETA")) o.coarse_strength = std::atof(e);
+    if (const char* e = std::getenv("AMG_AGGSMOOTH")) o.aggregate_smoother = std::atoi(e) != 0;
+    if (const char* e = std::getenv("AMG_MERGES")) o.group_merges = std::atoi(e);
+    AggregationPreconditioner amg(o);
+    const bool ok = amg.setup(sys);
+    const AggregationStats& s = amg.stats();
+    std::string dofs;
+    for (long d : s.level_dofs) dofs += std::to_string(d) + " ";
+    Eigen::VectorXd q;
+    const auto t0 = clk::now();
+    const SolveReport r = solve(sys, q, tol, 100000, &amg);
+    const double sol_s = since(t0);
+    std::printf("amg ok %d smooth %d sweeps %d theta %g levels [ %s] complexity %.2f setup_s %.3f iterations %d "
+                "residual %.2e solve_s %.3f\n",
+                ok, o.smooth_prolongator, o.smoothing_sweeps, o.coarse_strength, dofs.c_str(),
+                s.operator_complexity, s.setup_s, r.iterations, r.residual, sol_s);
+    if (ref.size()) std::printf("max |q_amg - q_bj| / max |q_bj| = %.2e\n", (q - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff());
   }
   if (methods.find("chol") != std::string::npos) {
     CholeskyPreconditioner chol;

@@ -1,7 +1,7 @@
 #include "sinter/quasi_static.hpp"
 
 #include "law_pass.hpp"
-#include "sinter/cholesky_preconditioner.hpp"
+#include "sinter/particle_preconditioner.hpp"
 
 #include <omp.h>
 
@@ -388,7 +388,7 @@ class KOperator : public Eigen::EigenBase<KOperator> {
   using RealScalar = double;
   using StorageIndex = int;
   enum { ColsAtCompileTime = Eigen::Dynamic, MaxColsAtCompileTime = Eigen::Dynamic, IsRowMajor = false };
-  KOperator(const QuasiStaticSystem& s, const CholeskyPreconditioner* d) : sys(&s), direct(d), scratch(s.dofs()) {}
+  KOperator(const QuasiStaticSystem& s, const ParticlePreconditioner* d) : sys(&s), direct(d), scratch(s.dofs()) {}
   Eigen::Index rows() const { return sys->dofs(); }
   Eigen::Index cols() const { return sys->dofs(); }
   template <typename Rhs>
@@ -396,7 +396,7 @@ class KOperator : public Eigen::EigenBase<KOperator> {
     return Eigen::Product<KOperator, Rhs, Eigen::AliasFreeProduct>(*this, x.derived());
   }
   const QuasiStaticSystem* sys;
-  const CholeskyPreconditioner* direct;  // null: the system's own (block-)Jacobi
+  const ParticlePreconditioner* direct;  // null: the system's own (block-)Jacobi
   mutable Eigen::VectorXd scratch;
 };
 
@@ -433,7 +433,7 @@ class SystemPreconditioner {
   Eigen::Index rows() const { return sys->dofs(); }
   Eigen::Index cols() const { return sys->dofs(); }
   const QuasiStaticSystem* sys = nullptr;
-  const CholeskyPreconditioner* direct = nullptr;
+  const ParticlePreconditioner* direct = nullptr;
 };
 }  // namespace sinter
 
@@ -453,7 +453,7 @@ struct generic_product_impl<sinter::KOperator, Rhs, SparseShape, DenseShape, Gem
 
 namespace sinter {
 SolveReport solve(const QuasiStaticSystem& sys, Eigen::VectorXd& q, double tolerance,
-                  int max_iterations, const CholeskyPreconditioner* direct) {
+                  int max_iterations, const ParticlePreconditioner* direct) {
   SolveReport rep;
   if (direct && (!direct->ready() || direct->dofs() != 6L * sys.particles())) direct = nullptr;
   KOperator K(sys, direct);

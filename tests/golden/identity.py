@@ -65,7 +65,7 @@ defaults = {
                                                   {"hold_s": 0}]},
     "scheme": "quasi_static",
     "quasi_static": {"step_control": "error", "error_tolerance": 3e-4, "preconditioner": "block_jacobi",
-                     "max_step_strain": 8e-3, "max_dT_per_step_K": 0, "cg_tolerance": 1e-6,
+                     "max_step_strain": 8e-3, "max_dT_per_step_K": 0, "cg_tolerance": 1e-3,
                      "cg_max_iterations": 10000, "background_drag": 1e-6, "integrator": "heun",
                      "max_dt_s": 60},
     "explicit": {"mass_scaling": "adaptive", "mass_scale": 4, "max_step_strain": 1e-3,

@@ -9,6 +9,8 @@
 #include <memory>
 #include <vector>
 
+#include "sinter/particle_preconditioner.hpp"
+
 namespace sinter {
 
 class QuasiStaticSystem;
@@ -20,20 +22,19 @@ struct CholeskyStats {
   double factor_flops = 0;              // flops of one numeric factorisation (CHOLMOD's count)
 };
 
-class CholeskyPreconditioner {
+class CholeskyPreconditioner : public ParticlePreconditioner {
  public:
   CholeskyPreconditioner();
-  ~CholeskyPreconditioner();
+  ~CholeskyPreconditioner() override;
   CholeskyPreconditioner(CholeskyPreconditioner&&) noexcept;
   CholeskyPreconditioner& operator=(CholeskyPreconditioner&&) noexcept;
 
   // Factorises the particle block of sys (analysing first when its pattern changed). Returns
   // false if the factorisation failed (not positive definite to CHOLMOD).
   bool factorize(const QuasiStaticSystem& sys);
-  bool ready() const { return ready_; }
-  long dofs() const { return dofs_; }
-  // z = P^-1 r on the 6 N particle unknowns.
-  void solve(const double* r, double* z) const;
+  bool ready() const override { return ready_; }
+  long dofs() const override { return dofs_; }
+  void solve(const double* r, double* z) const override;
   void reset() { ready_ = false; }
   const CholeskyStats& stats() const { return stats_; }
 

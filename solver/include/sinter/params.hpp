@@ -64,7 +64,7 @@ struct QuasiStaticOptions {
   // Cap on the temperature change per step (<= 0: none). Error control sees the temperature's
   // effect on the rates; the strain step needs the cap (2 K there in sessions 2-4).
   double max_dT_per_step_K = 0;
-  double cg_tolerance = 1e-6;         // relative residual
+  double cg_tolerance = 1e-3;         // relative residual (results/cg-tolerance: 1e-3 keeps 3e-4)
   int cg_max_iterations = 10000;   // floppy Z0 = 4 packings need thousands at first
   // Of the mean eta_n, on every degree of freedom. At 1e-9 CG stalls near residual 6e-6 on
   // Z0 = 4 packings of 3,000 particles (mechanisms resisted by the drag alone); 1e-6 changes the

@@ -106,10 +106,11 @@ struct SolveReport {
   bool finite = true;
 };
 
-class CholeskyPreconditioner;
+class ParticlePreconditioner;
 // Preconditioned conjugate gradient (Eigen) on the matrix-free operator, warm-started from q.
-// The preconditioner is `direct` when given and ready for this system's size, else the system's.
+// The preconditioner is `direct` (on the particle unknowns; the box keeps its diagonal) when
+// given and ready for this system's size, else the system's.
 SolveReport solve(const QuasiStaticSystem& sys, Eigen::VectorXd& q, double tolerance,
-                  int max_iterations, const CholeskyPreconditioner* direct = nullptr);
+                  int max_iterations, const ParticlePreconditioner* direct = nullptr);
 
 }  // namespace sinter
