@@ -51,8 +51,11 @@ int print_status(const std::string& db_path, const std::string& only_study) {
       std::string name = st.text(0);
       if (!only_study.empty() && name != only_study) continue;
       ++shown;
-      std::printf("study %s (%s): %s\n", name.c_str(), st.text(1).c_str(),
-                  status_text(store.counts(name)).c_str());
+      const StatusCounts counts = store.counts(name);
+      // ETA on as many slots as are busy now (the engine's job count is not stored).
+      const auto eta = store.eta_s(name, static_cast<int>(std::max(1L, counts.running)));
+      std::printf("study %s (%s): %s%s\n", name.c_str(), st.text(1).c_str(), status_text(counts).c_str(),
+                  eta ? fmt::format("  ETA {}", fmt_duration(*eta)).c_str() : "");
       auto r = d.prepare(
           "SELECT run_id, axes, status, attempts, progress_t_s, progress_density, "
           "progress_mean_z, (julianday('now') - julianday(heartbeat_at)) * 86400, "
@@ -93,6 +96,9 @@ void register_campaign(CLI::App& app) {
     c->add_option("--db", o->db_path, "SQLite store (default results/<study>.db)");
     c->add_option("--jobs,-j", o->jobs, "Concurrent runs (default: cores / threads per run)");
     c->add_option("--threads-per-run", o->threads_per_run, "Threads of each run")->check(CLI::PositiveNumber);
+    c->add_flag("--widen-tail", o->widen_tail,
+                "The last task to start takes every idle thread (its results then differ from a "
+                "one-thread run in the last bits)");
     c->add_option("--timeout-s", o->timeout_s, "Per-attempt time limit, s (0: none)")->check(CLI::NonNegativeNumber);
     c->add_option("--workdir", o->workdir, "Packings and checkpoints (default <db>.work, recorded in the db)");
     c->add_option("--checkpoint-s", o->checkpoint_s, "Checkpoint interval of each run, s")->check(CLI::PositiveNumber);

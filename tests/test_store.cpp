@@ -282,6 +282,62 @@ TEST(Store, ClaimsArePackingFirstExclusiveAndTakenOverFromDeadEngines) {
   EXPECT_EQ(scalar(s.db(), "SELECT count(*) FROM attempts WHERE failure_class='engine_lost'"), 1);
 }
 
+// Longest expected first: a packing counts with its longest run, a run only once its packing is
+// done, and the store's own history (seconds per particle of finished tasks) replaces the
+// built-in rates as soon as there is any.
+TEST(Store, ClaimsLongestExpectedFirstAndEstimatesTheRest) {
+  TempDir t("store");
+  Store s(Db::open(t.file("a.db"), OpenMode::read_write));
+  Study st;
+  st.name = "sizes";
+  st.path = "/nowhere/sizes.json";
+  st.file_sha256 = sha256_hex("sizes");
+  st.document = {{"name", "sizes"}};
+  st.axis_names = {"case"};
+  const std::vector<std::pair<int, std::string>> cases = {{100, "mono"}, {1000, "lognormal"}, {500, "mono"}};
+  for (std::size_t k = 0; k < cases.size(); ++k) {
+    PackingSpec p;
+    p.params = {{"seed", 7}, {"n_particles", cases[k].first}, {"distribution", cases[k].second}, {"target_z", 4}};
+    p.id = sha256_hex("packing-" + std::to_string(k));
+    st.packings.push_back(p);
+    RunSpec r;
+    r.study = "sizes";
+    r.axes["case"] = static_cast<int>(k);
+    r.params = {{"k", static_cast<int>(k)}};
+    r.id = sha256_hex("run-" + std::to_string(k));
+    r.packing = p;
+    st.runs.push_back(r);
+  }
+  s.register_study(st);
+  const Owner me = current_owner();
+  // Built-in rates: the log-normal 1,000 first, then the mono 500, then the mono 100.
+  const auto expected = s.expected_costs("sizes");
+  ASSERT_EQ(expected.size(), 6u);
+  auto first = s.claim_next("sizes", me);
+  auto second = s.claim_next("sizes", me);
+  ASSERT_TRUE(first && second);
+  EXPECT_EQ(first->id, st.packings[1].id);
+  EXPECT_EQ(second->id, st.packings[2].id);
+  // The big packing done (in 50 s: 0.05 s per particle for log-normal packings from now on):
+  // its run outranks the small packing.
+  AttemptOutcome done;
+  done.status = "done";
+  done.wall_s = 50;
+  ASSERT_TRUE(s.finish_attempt(*first, me, done, nullptr, nullptr, nullptr, "big.sinp"));
+  auto third = s.claim_next("sizes", me);
+  ASSERT_TRUE(third);
+  EXPECT_EQ(third->id, st.runs[1].id);
+  // Left: packing 0 and runs 0 and 2 (queued), packing 2 and run 1 (running). On one slot the
+  // ETA is their built-in expectations (mono packing 1e-3 s and run 2e-3 s per particle; a
+  // log-normal run 1e-2), less what the running ones have used (under a second here).
+  const double all = 100 * 1e-3 + 100 * 2e-3 + 500 * 2e-3 + 500 * 1e-3 + 1000 * 1e-2;
+  const auto eta = s.eta_s("sizes", 1);
+  ASSERT_TRUE(eta);
+  EXPECT_LE(*eta, all);
+  EXPECT_GT(*eta, all - 3.0);  // the two running tasks started within the last second or so
+  EXPECT_NEAR(*s.eta_s("sizes", 2), *eta / 2, 1e-9 + 0.01 * *eta);
+}
+
 // A claim made by an earlier process with the same pid and boot id (pid reused) is not ours:
 // closing it must record nothing and say so, so that the caller keeps the run's files.
 TEST(Store, FinishingAClaimTakenOverRecordsNothing) {

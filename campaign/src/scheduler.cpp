@@ -54,6 +54,7 @@ struct Child {
   Reason reason = Reason::none;
   std::string dir, stderr_path, out_path;
   std::uintmax_t stderr_offset = 0;
+  int threads = 1;
 };
 
 std::string signal_name(int sig) {
@@ -86,13 +87,6 @@ std::string last_line(const std::string& text) {
   return nl == std::string::npos ? s : s.substr(nl + 1);
 }
 
-std::string fmt_duration(double s) {
-  if (!(s >= 0)) return "?";
-  long t = static_cast<long>(s + 0.5);
-  if (t >= 3600) return fmt::format("{}h{:02}m", t / 3600, (t % 3600) / 60);
-  if (t >= 60) return fmt::format("{}m{:02}s", t / 60, t % 60);
-  return fmt::format("{}s", t);
-}
 
 std::string self_exe() {
   std::error_code ec;
@@ -143,6 +137,11 @@ class Engine {
   void print_event(const std::string& line);
   void draw_progress(bool force);
   void stop_for_resource(const std::string& message);
+  int threads_in_use() const {
+    int n = 0;
+    for (const auto& [pid, c] : children_) n += c.threads;
+    return n;
+  }
 
   const CampaignOptions& o_;
   const Study& study_;
@@ -189,8 +188,14 @@ void Engine::draw_progress(bool force) {
   last_draw_ = now;
   auto c = store_.counts(study_.name);
   double elapsed = std::chrono::duration<double>(now - t0_).count();
-  long remaining = c.queued + c.interrupted + c.running;
-  std::string eta = finished_runs_ > 0 ? fmt_duration(elapsed / finished_runs_ * remaining) : "?";
+  (void)elapsed;
+  const auto eta_s = store_.eta_s(study_.name, jobs_);
+  const std::string eta = eta_s ? fmt_duration(*eta_s) : "?";
+  std::string densities;
+  for (const auto& [pid, ch] : children_)
+    if (ch.task.kind == TaskKind::run)
+      if (auto d = store_.progress_density(ch.task.id)) densities += fmt::format(" {:.3f}", *d);
+  if (!densities.empty()) densities = "  density" + densities;
   auto st = store_.db().prepare(
       "SELECT count(*), total(status = 'done') FROM task WHERE id IN (SELECT r.packing_id FROM "
       "member m JOIN task r ON r.id = m.run_id WHERE m.study = ?)");
@@ -198,7 +203,7 @@ void Engine::draw_progress(bool force) {
   std::string packings;
   if (st.step() && st.int64(0) > static_cast<std::int64_t>(st.real(1)))
     packings = fmt::format("  packings {}/{}", static_cast<long>(st.real(1)), st.int64(0));
-  std::string line = fmt::format("[{}] {}{}  ETA {}", study_.name, status_text(c), packings, eta);
+  std::string line = fmt::format("[{}] {}{}{}  ETA {}", study_.name, status_text(c), packings, densities, eta);
   if (tty_)
     std::fprintf(stderr, "\r\033[K%s", line.c_str());
   else
@@ -210,7 +215,13 @@ void Engine::launch(const ClaimedTask& t) {
   Child c;
   c.task = t;
   std::vector<std::string> args;
-  const std::string threads = std::to_string(std::max(1, o_.threads_per_run));
+  // Nothing else left to start: this task gets every thread the running ones leave free.
+  c.threads = std::max(1, o_.threads_per_run);
+  bool last = o_.widen_tail;
+  if (last)
+    for (const auto& x : store_.expected_costs(study_.name)) last = last && (x.status == "running");
+  if (last) c.threads = std::max(c.threads, jobs_ * c.threads - threads_in_use());
+  const std::string threads = std::to_string(c.threads);
   if (t.kind == TaskKind::run) {
     c.dir = (workdir_ / "runs" / t.id).string();
     fs::create_directories(c.dir);
@@ -504,7 +515,9 @@ CampaignReport Engine::run() {
       }
       bool idle = false;
       if (!stopping_ && resource_stop_.empty()) {
-        while (static_cast<int>(children_.size()) < jobs_ && resource_stop_.empty()) {
+        // Slots are counted in threads (with --widen-tail the last task takes the idle ones).
+        while (threads_in_use() + std::max(1, o_.threads_per_run) <= jobs_ * std::max(1, o_.threads_per_run) &&
+               resource_stop_.empty()) {
           auto t = store_.claim_next(study_.name, me_);
           if (!t) break;
           try {

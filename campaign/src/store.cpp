@@ -4,11 +4,13 @@
 #include <sys/statfs.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <functional>
+#include <map>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -583,25 +585,120 @@ int Store::take_over_dead(const Owner& me) {
   });
 }
 
+namespace {
+// Seconds per particle when the store has no finished task like it (this machine, one thread:
+// the paper campaign of results/paper.db; log-normal packings relax far longer).
+double builtin_rate(bool packing, const std::string& distribution) {
+  const bool mono = distribution == "mono";
+  return packing ? (mono ? 1e-3 : 1e-2) : (mono ? 2e-3 : 1e-2);
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+}  // namespace
+
+std::vector<Store::Expected> Store::expected_costs(const std::string& study) {
+  // Per-particle wall seconds of finished tasks, by kind|distribution|z0 and kind|distribution.
+  std::map<std::string, std::vector<double>> rates;
+  auto hist = db_.prepare(
+      "SELECT t.kind, json_extract(p.params, '$.distribution'), json_extract(p.params, '$.target_z'), "
+      "t.wall_s / json_extract(p.params, '$.n_particles') FROM task t "
+      "JOIN task p ON p.id = coalesce(t.packing_id, t.id) "
+      "WHERE t.status = 'done' AND t.wall_s > 0 AND json_extract(p.params, '$.n_particles') > 0");
+  while (hist.step()) {
+    const std::string kd = hist.text(0) + "|" + hist.text(1);
+    rates[kd + "|" + fmt::format("{:g}", hist.real(2))].push_back(hist.real(3));
+    rates[kd].push_back(hist.real(3));
+  }
+  std::map<std::string, double> rate_of;
+  for (const auto& [k, v] : rates) rate_of[k] = median(v);
+  auto st = db_.prepare(
+      "SELECT DISTINCT t.id, t.kind, coalesce(t.packing_id, ''), t.status, "
+      " json_extract(p.params, '$.distribution'), json_extract(p.params, '$.target_z'), "
+      " json_extract(p.params, '$.n_particles'), "
+      " CASE WHEN t.status = 'running' THEN (julianday('now') - julianday(t.started_at)) * 86400 "
+      " ELSE 0 END, coalesce((SELECT status FROM task WHERE id = t.packing_id), '') "
+      "FROM member m JOIN task r ON r.id = m.run_id JOIN task t ON t.id IN (r.id, r.packing_id) "
+      "JOIN task p ON p.id = coalesce(t.packing_id, t.id) "
+      "WHERE m.study = ?1 AND r.status IN ('queued','interrupted','running') "
+      "  AND t.status IN ('queued','interrupted','running')");
+  st.bind(1, study);
+  std::vector<Expected> out;
+  while (st.step()) {
+    Expected x;
+    x.id = st.text(0);
+    x.kind = st.text(1) == "packing" ? TaskKind::packing : TaskKind::run;
+    x.packing_id = st.text(2);
+    x.status = st.text(3);
+    const std::string kd = st.text(1) + "|" + st.text(4);
+    const auto exact = rate_of.find(kd + "|" + fmt::format("{:g}", st.real(5)));
+    const auto near = rate_of.find(kd);
+    const double rate = exact != rate_of.end() ? exact->second
+                        : near != rate_of.end() ? near->second
+                                                : builtin_rate(x.kind == TaskKind::packing, st.text(4));
+    x.seconds = rate * st.real(6);
+    x.running_s = st.real(7);
+    x.packing_status = st.text(8);
+    out.push_back(std::move(x));
+  }
+  return out;
+}
+
+std::optional<double> Store::eta_s(const std::string& study, int slots) {
+  {
+    const std::vector<Expected> left = expected_costs(study);
+    if (left.empty()) return std::nullopt;
+    // The rates come from finished tasks (this study's first among them) once there are any; a
+    // running task has left what its expectation has not used up (a tenth at least).
+    double work = 0;
+    for (const Expected& x : left) work += std::max(x.seconds - x.running_s, 0.1 * x.seconds);
+    return work / std::max(1, slots);
+  }
+}
+
+std::optional<double> Store::progress_density(const std::string& run_id) {
+  auto st = db_.prepare("SELECT progress_density FROM task WHERE id = ? AND progress_density IS NOT NULL");
+  st.bind(1, run_id);
+  if (!st.step()) return std::nullopt;
+  return st.real(0);
+}
+
 std::optional<ClaimedTask> Store::claim_next(const std::string& study, const Owner& me) {
   return db_.write([&]() -> std::optional<ClaimedTask> {
-    // Packings needed by unfinished runs of this study first, then runs whose packing is done.
-    static const std::string pick =
-        "SELECT id FROM ("
-        " SELECT p.id AS id, 0 AS pri, min(m.ordinal) AS ord FROM member m"
-        "  JOIN task r ON r.id = m.run_id JOIN task p ON p.id = r.packing_id"
-        "  WHERE m.study = ?1 AND r.status IN ('queued','interrupted')"
-        "    AND p.status IN ('queued','interrupted') GROUP BY p.id"
-        " UNION ALL"
-        " SELECT r.id, 1, m.ordinal FROM member m JOIN task r ON r.id = m.run_id"
-        "  JOIN task p ON p.id = r.packing_id"
-        "  WHERE m.study = ?1 AND r.status IN ('queued','interrupted') AND p.status = 'done'"
-        ") ORDER BY pri, ord LIMIT 1";
-    auto st = db_.prepare(pick);
-    st.bind(1, study);
-    if (!st.step()) return std::nullopt;
-    std::string id = st.text(0);
-    st.reset();
+    const std::vector<Expected> left = expected_costs(study);
+    std::map<std::string, double> longest_run;  // by packing: its longest unfinished run
+    for (const Expected& x : left)
+      if (x.kind == TaskKind::run) longest_run[x.packing_id] = std::max(longest_run[x.packing_id], x.seconds);
+    auto ord = db_.prepare(
+        "SELECT r.id, r.packing_id, m.ordinal FROM member m JOIN task r ON r.id = m.run_id "
+        "WHERE m.study = ?1 AND r.status IN ('queued','interrupted','running')");
+    ord.bind(1, study);
+    std::map<std::string, long> ordinal;  // a packing takes its first run's
+    while (ord.step()) {
+      const long o = static_cast<long>(ord.int64(2));
+      for (const std::string& id : {ord.text(0), ord.text(1)}) {
+        auto [it, fresh] = ordinal.emplace(id, o);
+        if (!fresh) it->second = std::min(it->second, o);
+      }
+    }
+    std::string id;
+    double best_key = -1;
+    long best_ord = 0;
+    for (const Expected& x : left) {
+      if (x.status == "running") continue;
+      double key;
+      if (x.kind == TaskKind::packing) {
+        key = x.seconds + longest_run[x.id];
+      } else {
+        if (x.packing_status != "done") continue;
+        key = x.seconds;
+      }
+      const long o = ordinal[x.id];
+      if (key > best_key || (key == best_key && o < best_ord)) id = x.id, best_key = key, best_ord = o;
+    }
+    if (id.empty()) return std::nullopt;
     auto claim = db_.prepare(fmt::format(
         "UPDATE task SET status = 'running', attempts = attempts + 1, owner_pid = ?2, "
         "owner_start_ticks = ?3, owner_boot_id = ?4, owner_host = ?5, child_pid = NULL, "
@@ -840,6 +937,14 @@ std::vector<std::string> Store::verify() {
       "b.seq = a.seq + 1 WHERE b.t_s < a.t_s");
   while (mono.step()) problems.push_back("run " + mono.text(0) + ": sample times decrease");
   return problems;
+}
+
+std::string fmt_duration(double s) {
+  if (!(s >= 0)) return "?";
+  long t = static_cast<long>(s + 0.5);
+  if (t >= 3600) return fmt::format("{}h{:02}m", t / 3600, (t % 3600) / 60);
+  if (t >= 60) return fmt::format("{}m{:02}s", t / 60, t % 60);
+  return fmt::format("{}s", t);
 }
 
 std::string status_text(const StatusCounts& c) {

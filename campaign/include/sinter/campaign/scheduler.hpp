@@ -15,6 +15,9 @@ struct CampaignOptions {
   std::string workdir;        // empty: the one recorded in the db, else <db without .db>.work
   int jobs = 0;               // 0: hardware threads / threads_per_run
   int threads_per_run = 1;
+  // The campaign's last task takes the threads the running ones leave idle. Off by default: a
+  // run's last bits depend on its thread count, so results would depend on the schedule.
+  bool widen_tail = false;
   double timeout_s = 0;       // per run attempt (not packings); 0: none. On timeout the process group gets SIGTERM
                               // (checkpoint), then SIGKILL after kill_grace_s.
   double checkpoint_s = 30;   // children checkpoint this often

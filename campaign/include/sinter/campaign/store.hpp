@@ -190,8 +190,27 @@ class Store {
   // Marks tasks whose owner engine is dead as interrupted. Returns how many.
   int take_over_dead(const Owner& me);
 
-  // Claims the next task of `study` for `me`: first a packing some unfinished run needs, then a
-  // run whose packing is done. Atomic (UPDATE ... WHERE status IN (...) under BEGIN IMMEDIATE),
+  // Expected wall seconds of each unfinished task of `study` (a run: its particle count times the
+  // median seconds per particle of finished runs of the same size distribution and Z0 in this
+  // store, else of the same distribution, else a built-in rate; a packing likewise).
+  struct Expected {
+    std::string id, packing_id, status, packing_status;  // packing_status: runs only
+    TaskKind kind = TaskKind::run;
+    double seconds = 0;
+    double running_s = 0;  // how long it has been running (running tasks)
+  };
+  // (Plain SELECTs, no transaction of their own: callable inside a read or write.)
+  std::vector<Expected> expected_costs(const std::string& study);
+  // Seconds until the study's unfinished tasks are done on `slots` job slots: the expected costs,
+  // scaled by how the finished tasks of this study compared with theirs. Empty while nothing is
+  // left or nothing is known.
+  std::optional<double> eta_s(const std::string& study, int slots);
+  // The density a running run last reported (its heartbeat), if any.
+  std::optional<double> progress_density(const std::string& run_id);
+
+  // Claims the next task of `study` for `me`, longest expected first: a packing counts with the
+  // longest of its unfinished runs (they wait on it), a run is claimable once its packing is
+  // done; equal keys go in study order. Atomic (UPDATE ... WHERE status IN (...) under BEGIN IMMEDIATE),
   // so two engines never run the same task. Empty when nothing is claimable now.
   std::optional<ClaimedTask> claim_next(const std::string& study, const Owner& me);
 
@@ -243,5 +262,6 @@ class Store {
 };
 
 std::string status_text(const StatusCounts& c);
+std::string fmt_duration(double seconds);  // 42s, 3m05s, 1h12m
 
 }  // namespace sinter::campaign
