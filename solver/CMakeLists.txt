@@ -11,3 +11,5 @@ target_link_libraries(sinter_solver PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
   ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} PRIVATE OpenSSL::Crypto)
 target_compile_definitions(sinter_solver PUBLIC
   SINTER_DATA_DIR="${SINTER_DATA_DIR}" SINTER_MODEL_VERSION="${SINTER_MODEL_VERSION}")
+# sqrt without the errno branch in the generator's pair loops (results unchanged).
+set_source_files_properties(src/packing_generator.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)

@@ -17,6 +17,10 @@
 
 #include "sinter/cell_list.hpp"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 namespace sinter {
 namespace {
 
@@ -59,24 +63,36 @@ struct System {
   int n = 0;
   double L = 0;
   std::vector<double> x, v, f, r;
+  std::vector<double> inv_r;  // 1 / r
   double rmax() const { return *std::max_element(r.begin(), r.end()); }
 };
 
 constexpr int kBlock = 1024;  // fixed summation blocks: sums independent of the thread count
 
-template <class Term>
-double det_sum(int n, int threads, Term&& term) {
+// f.v, v.v, f.f in one pass, over fixed blocks (sums independent of the thread count).
+struct Sums3 {
+  double fv = 0, vv = 0, ff = 0;
+};
+Sums3 det_sums3(int n, int threads, const double* f, const double* v) {
   const int nb = (n + kBlock - 1) / kBlock;
-  std::vector<double> part(nb);
+  std::vector<Sums3> part(nb);
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int b = 0; b < nb; ++b) {
-    double s = 0;
+    Sums3 q;
     const int e = std::min(n, (b + 1) * kBlock);
-    for (int i = b * kBlock; i < e; ++i) s += term(i);
-    part[b] = s;
+    for (int i = b * kBlock; i < e; ++i) {
+      q.fv += f[i] * v[i];
+      q.vv += v[i] * v[i];
+      q.ff += f[i] * f[i];
+    }
+    part[b] = q;
   }
-  double s = 0;
-  for (double p : part) s += p;
+  Sums3 s;
+  for (const Sums3& q : part) {
+    s.fv += q.fv;
+    s.vv += q.vv;
+    s.ff += q.ff;
+  }
   return s;
 }
 
@@ -90,52 +106,98 @@ struct NeighborList {
   double factor = -1, reach = 0, skin = 0;
   long builds = 0;
 
-  void build(System& s, double factor_in, double reach_in, double skin_in) {
+  // Each particle's neighbours in a fixed order (by neighbour cell, then index): the threads
+  // fill contiguous particle ranges, concatenated in order, so the list does not depend on
+  // their number.
+  void build(System& s, double factor_in, double reach_in, double skin_in, int threads) {
     factor = factor_in;
     reach = reach_in;
     skin = skin_in;
     ++builds;
-    for (auto& xi : s.x) xi -= s.L * std::floor(xi / s.L);
+    const double L = s.L;
+    for (auto& xi : s.x) {
+      xi -= L * std::floor(xi / L);
+      if (!(xi < L)) xi = 0;  // rounding at the upper edge
+    }
     xref = s.x;
     const double rmax = s.rmax();
     const double cut = factor * 2 * rmax + reach + skin;
-    std::vector<int> pi, pj;
-    std::vector<std::int8_t> ps;
-    auto consider = [&](int i, int j, const double* d) {
-      const double c = factor * (s.r[i] + s.r[j]) + reach + skin;
-      if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= c * c) return;
-      pi.push_back(i);
-      pj.push_back(j);
-      for (int k = 0; k < 3; ++k) {
-        const double raw = s.x[3 * j + k] - s.x[3 * i + k];
-        ps.push_back(static_cast<std::int8_t>(std::lround((d[k] - raw) / s.L)));
-      }
-    };
-    std::vector<Vec3> pos(s.n);
-    for (int i = 0; i < s.n; ++i) pos[i] = Vec3(s.x[3 * i], s.x[3 * i + 1], s.x[3 * i + 2]);
-    CellList cells;
-    cells.build(pos, s.L, cut);
-    cells.for_each_pair(pos, [&](int i, int j, const Vec3& d) {
-      const double dd[3] = {d[0], d[1], d[2]};
-      consider(i, j, dd);
-    });
-    start.assign(s.n + 1, 0);
-    for (std::size_t e = 0; e < pi.size(); ++e) {
-      ++start[pi[e] + 1];
-      ++start[pj[e] + 1];
+    const int nc = std::max(1, static_cast<int>(std::floor(L / cut)));
+    const double h = L / nc;
+    const int ncell = nc * nc * nc;
+    auto cell_coord = [&](double x) { return std::min(nc - 1, static_cast<int>(x / h)); };
+    std::vector<int> cell_of(s.n), cell_start(ncell + 1, 0), cell_part(s.n);
+    for (int i = 0; i < s.n; ++i) {
+      cell_of[i] = (cell_coord(s.x[3 * i]) * nc + cell_coord(s.x[3 * i + 1])) * nc + cell_coord(s.x[3 * i + 2]);
+      ++cell_start[cell_of[i] + 1];
     }
-    for (int i = 0; i < s.n; ++i) start[i + 1] += start[i];
-    nbr.resize(start[s.n]);
-    shift.resize(3 * start[s.n]);
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (std::size_t e = 0; e < pi.size(); ++e) {
-      const int i = pi[e], j = pj[e];
-      int a = fill[i]++;
-      nbr[a] = j;
-      for (int k = 0; k < 3; ++k) shift[3 * a + k] = ps[3 * e + k];
-      a = fill[j]++;
-      nbr[a] = i;
-      for (int k = 0; k < 3; ++k) shift[3 * a + k] = static_cast<std::int8_t>(-ps[3 * e + k]);
+    for (int c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
+    {
+      std::vector<int> fill(cell_start.begin(), cell_start.end() - 1);
+      for (int i = 0; i < s.n; ++i) cell_part[fill[cell_of[i]]++] = i;
+    }
+    // With three or more cells a side the 27 neighbour cells are distinct and the periodic image
+    // follows from the wrap of the cell index; with fewer, each distinct cell once, nearest image.
+    const bool by_cell = nc >= 3;
+    const int nt = std::max(1, std::min(threads, s.n));
+    std::vector<std::vector<int>> tn(nt);
+    std::vector<std::vector<std::int8_t>> ts(nt);
+    std::vector<int> count(s.n);
+#pragma omp parallel num_threads(nt)
+    {
+      int t = 0;
+#ifdef _OPENMP
+      t = omp_get_thread_num();
+#endif
+      const int i0 = static_cast<int>(static_cast<long>(s.n) * t / nt);
+      const int i1 = static_cast<int>(static_cast<long>(s.n) * (t + 1) / nt);
+      auto& vn = tn[t];
+      auto& vs = ts[t];
+      for (int i = i0; i < i1; ++i) {
+        const double xi = s.x[3 * i], yi = s.x[3 * i + 1], zi = s.x[3 * i + 2], ri = s.r[i];
+        const int c = cell_of[i];
+        const int cz = c % nc, cy = (c / nc) % nc, cx = c / (nc * nc);
+        int seen[27], nseen = 0;
+        const std::size_t before = vn.size();
+        for (int dx = -1; dx <= 1; ++dx)
+          for (int dy = -1; dy <= 1; ++dy)
+            for (int dz = -1; dz <= 1; ++dz) {
+              const int ax = cx + dx, ay = cy + dy, az = cz + dz;
+              const int wx = ax < 0 ? 1 : (ax >= nc ? -1 : 0), wy = ay < 0 ? 1 : (ay >= nc ? -1 : 0),
+                        wz = az < 0 ? 1 : (az >= nc ? -1 : 0);
+              const int cc = ((ax + wx * nc) * nc + (ay + wy * nc)) * nc + (az + wz * nc);
+              if (!by_cell) {
+                bool dup = false;
+                for (int q = 0; q < nseen; ++q) dup |= seen[q] == cc;
+                if (dup) continue;
+                seen[nseen++] = cc;
+              }
+              for (int b = cell_start[cc]; b < cell_start[cc + 1]; ++b) {
+                const int j = cell_part[b];
+                if (j == i) continue;
+                double d[3] = {s.x[3 * j] - xi, s.x[3 * j + 1] - yi, s.x[3 * j + 2] - zi};
+                int sh[3] = {-wx, -wy, -wz};
+                if (!by_cell)
+                  for (int k = 0; k < 3; ++k) sh[k] = d[k] > 0.5 * L ? -1 : (d[k] < -0.5 * L ? 1 : 0);
+                for (int k = 0; k < 3; ++k) d[k] += L * sh[k];
+                const double cj = factor * (ri + s.r[j]) + reach + skin;
+                if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= cj * cj) continue;
+                vn.push_back(j);
+                for (int k = 0; k < 3; ++k) vs.push_back(static_cast<std::int8_t>(sh[k]));
+              }
+            }
+        count[i] = static_cast<int>(vn.size() - before);
+      }
+    }
+    start.assign(s.n + 1, 0);
+    for (int i = 0; i < s.n; ++i) start[i + 1] = start[i] + count[i];
+    nbr.clear();
+    shift.clear();
+    nbr.reserve(start[s.n]);
+    shift.reserve(3 * static_cast<std::size_t>(start[s.n]));
+    for (int t = 0; t < nt; ++t) {
+      nbr.insert(nbr.end(), tn[t].begin(), tn[t].end());
+      shift.insert(shift.end(), ts[t].begin(), ts[t].end());
     }
   }
 
@@ -154,7 +216,7 @@ struct NeighborList {
           skin + (reach - reach_needed) + (factor - factor_needed) * 2 * *std::min_element(s.r.begin(), s.r.end());
       if (4 * m2 < margin * margin) return;
     }
-    build(s, factor_needed, reach_needed, skin_in);
+    build(s, factor_needed, reach_needed, skin_in, threads);
   }
 };
 
@@ -180,6 +242,9 @@ struct KernelParams {
   double eta = 1.008;
 };
 
+// One pass over the list. The growth and repulsion kernels are written without a branch on
+// the pair distance (a pair outside contact has ov = 0): the branch was mispredicted for about
+// a third of the pairs. One division per pair, the largest overlap kept per particle.
 template <Kernel K>
 ForceSum compute_forces_k(System& s, const NeighborList& nl, const KernelParams& kp, int threads) {
   double maxov = 0;
@@ -188,46 +253,53 @@ ForceSum compute_forces_k(System& s, const NeighborList& nl, const KernelParams&
                dashpot = kp.dashpot;
   const double cut_f = K == Kernel::attract ? 1 + kp.range : (K == Kernel::growth ? kp.scale : 1.0);
   const double cut_f2 = cut_f * cut_f;
+  const double c_f = K == Kernel::repel ? 1.0 : scale;  // contact distance / (r_i + r_j)
   const double* x = s.x.data();
   const double* v = s.v.data();
   const double* rad = s.r.data();
+  const double* inv_rad = s.inv_r.data();
   double* f = s.f.data();
   const int* nbr = nl.nbr.data();
+  const int* start = nl.start.data();
   const std::int8_t* sh = nl.shift.data();
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(max : maxov) reduction(+ : c2)
   for (int i = 0; i < s.n; ++i) {
-    double fx = 0, fy = 0, fz = 0;
+    double fx = 0, fy = 0, fz = 0, mi = 0;
     long zi = 0;
-    const double xi = x[3 * i], yi = x[3 * i + 1], zpos = x[3 * i + 2], ri = rad[i];
-    for (int e = nl.start[i]; e < nl.start[i + 1]; ++e) {
+    const double xi = x[3 * i], yi = x[3 * i + 1], zpos = x[3 * i + 2], ri = rad[i], inv_ri = inv_rad[i];
+    for (int e = start[i]; e < start[i + 1]; ++e) {
       const int j = nbr[e];
       const double dx = x[3 * j] - xi + L * sh[3 * e];
       const double dy = x[3 * j + 1] - yi + L * sh[3 * e + 1];
       const double dz = x[3 * j + 2] - zpos + L * sh[3 * e + 2];
       const double r2 = dx * dx + dy * dy + dz * dz;
-      const double rsum = ri + rad[j];
+      const double rj = rad[j];
+      const double rsum = ri + rj;
       const double rs2 = rsum * rsum;
       if constexpr (K != Kernel::growth) zi += r2 < eta2 * rs2;
-      if (K == Kernel::attract && reach > 0) {
-        const double cut = std::max(cut_f * rsum, rsum + reach);
-        if (r2 >= cut * cut) continue;
-      } else if (r2 >= cut_f2 * rs2) {
-        continue;
+      if constexpr (K == Kernel::attract) {
+        if (reach > 0) {
+          const double cut = std::max(cut_f * rsum, rsum + reach);
+          if (r2 >= cut * cut) continue;
+        } else if (r2 >= cut_f2 * rs2) {
+          continue;
+        }
       }
       const double r = std::sqrt(r2);
-      const double c = K == Kernel::repel ? rsum : scale * rsum;  // contact distance (scaled in growth, attract)
-      const double ov = std::max(0.0, c - r);
+      const double gap = c_f * rsum - r;
+      const double ov = 0.5 * (gap + std::abs(gap));  // max(0, gap) without a branch, exact
+      const double inv_r = 1 / r;
       double fmag = (K == Kernel::attract ? attraction : 0.0) - ov;  // along d: positive attracts
       if constexpr (K == Kernel::attract) {
         if (ov > 0) {
           // contact dashpot on the normal relative velocity (positive when separating)
           const double vn = (v[3 * j] - v[3 * i]) * dx + (v[3 * j + 1] - v[3 * i + 1]) * dy +
                             (v[3 * j + 2] - v[3 * i + 2]) * dz;
-          fmag += dashpot * vn / r;
+          fmag += dashpot * vn * inv_r;
         }
       }
-      maxov = std::max(maxov, ov / std::min(ri, rad[j]));
-      const double w = fmag / r;
+      mi = std::max(mi, ov * std::max(inv_ri, inv_rad[j]));
+      const double w = fmag * inv_r;
       fx += w * dx;
       fy += w * dy;
       fz += w * dz;
@@ -236,6 +308,7 @@ ForceSum compute_forces_k(System& s, const NeighborList& nl, const KernelParams&
     f[3 * i + 1] = fy;
     f[3 * i + 2] = fz;
     c2 += zi;
+    maxov = std::max(maxov, mi);
   }
   ForceSum out;
   out.max_overlap = K == Kernel::growth ? maxov / scale : maxov;
@@ -291,9 +364,8 @@ RelaxResult fire_relax(System& s, NeighborList& nl, const KernelParams& kp, doub
       res.converged = true;
       return res;
     }
-    const double P = det_sum(n3, threads, [&](int k) { return s.f[k] * s.v[k]; });
-    const double vv = det_sum(n3, threads, [&](int k) { return s.v[k] * s.v[k]; });
-    const double ff = det_sum(n3, threads, [&](int k) { return s.f[k] * s.f[k]; });
+    const Sums3 sums = det_sums3(n3, threads, s.f.data(), s.v.data());
+    const double P = sums.fv, vv = sums.vv, ff = sums.ff;
     if (force_tol > 0 && ff < force_tol * force_tol * s.n) {
       res.converged = true;
       return res;
@@ -388,6 +460,7 @@ void spatial_sort(System& s) {
   for (int a = 0; a < s.n; ++a) {
     const int i = order[a];
     t.r[a] = s.r[i];
+    t.inv_r[a] = s.inv_r[i];
     for (int k = 0; k < 3; ++k) t.x[3 * a + k] = s.x[3 * i + k];
   }
   s = std::move(t);
@@ -519,6 +592,7 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   s.n = static_cast<int>(p.n_particles);
   s.r = draw_radii_m(p);
   for (auto& ri : s.r) ri /= R0;
+  for (double ri : s.r) s.inv_r.push_back(1 / ri);
   double vol = 0;
   for (double ri : s.r) vol += 4.0 / 3.0 * kPi * ri * ri * ri;
   s.L = std::cbrt(vol / p.density);
@@ -602,7 +676,8 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   // repulsion is extended to (1 + gap_envelope)(r_i + r_j) and relaxed to force balance, the
   // inflated spheres overlapping each other. The true spheres then keep gaps of up to the
   // envelope, spread fairly evenly, and the overlaps of the true spheres it leaves are removed.
-  double inflated_to = 0;
+  double inflated_to = 0, t_inflation = 0;
+  long inflation_iters = 0;
   {
     double z_grown = std::numeric_limits<double>::quiet_NaN();
     if (scale >= 1) {
@@ -611,6 +686,8 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
     }
     const bool crowded = !(z_grown <= z_goal - p.gap_trigger);
     if (p.gap_envelope > 0 && crowded) {
+      const auto t_2b = Clock::now();
+      const long iters_before = grow_iters;
       const double target = 1 + p.gap_envelope;
       double sc = scale;
       while (sc < target) {
@@ -623,6 +700,8 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
         report(2, grow_iters, 0, rr.last.max_overlap);
       }
       inflated_to = sc;
+      inflation_iters = grow_iters - iters_before;
+      t_inflation = seconds_since(t_2b);
       if (!std::isfinite(remove_overlaps(s)))
         throw UnreachablePacking("packing: overlap removal after the soft inflation did not converge at density " +
                                      fmt_double(p.density) + " (closest Z: none, no packing made)",
@@ -834,12 +913,14 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   m["growth.inflated_to"] = fmt_double(inflated_to);  // 0: no soft inflation (step 2b)
   m["attraction.extended_at"] = std::to_string(extended_at);  // -1: no extended attraction
   m["iterations.growth"] = std::to_string(grow_iters);
+  m["iterations.inflation"] = std::to_string(inflation_iters);  // step 2b's share of iterations.growth
   m["iterations.attraction"] = std::to_string(it);
   m["iterations.removal"] = std::to_string(removal_iters);
   m["removal_trials"] = std::to_string(trials);
   m["time_s.total"] = fmt_double(seconds_since(t_start));
   m["time_s.placement"] = fmt_double(t1);
   m["time_s.growth"] = fmt_double(t2 - t1);  // with the soft inflation and its overlap removal
+  m["time_s.inflation"] = fmt_double(t_inflation);  // step 2b's share of time_s.growth, without its overlap removal
   m["time_s.attraction"] = fmt_double(t3 - t2 - (t_removal - t_removal_growth));
   m["time_s.removal"] = fmt_double(t_removal - t_removal_growth);
   report(4, it, st.mean_z, st.max_overlap_fraction);
