@@ -4,6 +4,7 @@
 #include <atomic>
 
 #include "sinter/campaign/store.hpp"
+#include "sinter/campaign/study.hpp"
 #include "test_campaign_util.hpp"
 
 using namespace sinter::campaign;
@@ -294,4 +295,54 @@ TEST(CampaignCli, PruneForgetsAStudyDeletesItsUnfinishedRunsAndKeepsResults) {
   EXPECT_EQ(run_dirs(), dirs_before - static_cast<std::size_t>(unfinished));
   r = run_sinter({"campaign", "verify", "--db", db}, t.path);
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+}
+
+// A setup read from a packing file (issue 12 item 5): its runs go through the campaign like any
+// other; once the file changes, `campaign plan` and `campaign run` stop with the file named and
+// write nothing, and a packing task whose file changed after planning fails without output.
+TEST(CampaignCli, SetupFromAPackingFileRunsAndAChangedFileStopsItBeforeAnythingIsWritten) {
+  TempDir t("fromfile");
+  const std::string packing = t.file("green.sinp"), study = t.file("s.json"), db = t.file("s.db");
+  ASSERT_EQ(run_sinter({"pack", "--n", "150", "--density", "0.556", "--z0", "5", "--seed", "3", "--out", packing, "--quiet"},
+                       t.path.parent_path())
+                .exit_code,
+            0);
+  const std::string sha = sha256_hex(slurp(packing));
+  std::string doc = tiny_study_json("fromfile", 1, 0.60);
+  const auto setups = doc.find("\"setups\"");
+  const auto axes = doc.find("\"axes\"");
+  doc.replace(setups, axes - setups,
+              "\"setups\": {\"g\": {\"file\": \"green.sinp\", \"sha256\": \"" + sha + "\"}},\n  ");
+  write_text(study, doc);
+  auto r = run_sinter({"campaign", "run", study, "--db", db, "-q"}, t.path.parent_path());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  {
+    Db ro = Db::open(db, OpenMode::read_only);
+    EXPECT_EQ(scalar(ro, "SELECT count(*) FROM runs WHERE status = 'done'"), 2);  // the two variants
+    EXPECT_EQ(scalar(ro, "SELECT count(*) FROM packings WHERE status = 'done' AND n_particles = 150"), 1);
+    EXPECT_EQ(scalar(ro, "SELECT count(*) FROM packings WHERE packing_id = '" + file_packing_identity(sha) + "'"), 1);
+  }
+  // Another packing written over the file: same name, other bytes.
+  ASSERT_EQ(run_sinter({"pack", "--n", "150", "--density", "0.556", "--z0", "5", "--seed", "4", "--out", packing, "--quiet"},
+                       t.path.parent_path())
+                .exit_code,
+            0);
+  const auto before = listing(t.path);
+  const auto db_bytes = slurp(db);
+  for (const auto& cmd : {"plan", "run"}) {
+    std::vector<std::string> args{"campaign", cmd, study};
+    if (std::string(cmd) == "run") args.insert(args.end(), {"--db", db});
+    auto e = run_sinter(args, t.path.parent_path());
+    expect_error_naming(e, packing);
+    EXPECT_NE(e.err.find("changed since the study was planned"), std::string::npos) << e.err;
+  }
+  EXPECT_EQ(listing(t.path), before);
+  EXPECT_EQ(slurp(db), db_bytes);
+  // The packing task itself (the file changed between planning and the task): no output.
+  const std::string task = t.file("task.json"), out = t.file("task.sinp");
+  write_text(task, "{\"file\": \"" + packing + "\", \"sha256\": \"" + sha + "\", \"n_particles\": 150}");
+  auto m = run_sinter({"campaign", "make-packing", "--params", task, "--out", out}, t.path.parent_path());
+  expect_error_naming(m, packing);
+  EXPECT_NE(m.err.find("changed since the study was planned"), std::string::npos) << m.err;
+  EXPECT_FALSE(fs::exists(out));
 }

@@ -97,3 +97,11 @@ TEST(RunIdentity, DerivedSeedsAreDistinctAndExactAsDoubles) {
   EXPECT_EQ(derive_seed(42, "1", 4, 0), derive_seed(42, "1", 4.0, 0));
   EXPECT_NE(derive_seed(42, "1", 4, 0), derive_seed(43, "1", 4, 0));
 }
+
+TEST(PackingIdentity, FileIdIsTheDigestOfItsContentDigestAlone) {
+  // Python (hashlib): sha256(b"abc"), then sha256 of '{"sha256":"<that>","source":"file"}'.
+  const std::string abc = "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad";
+  EXPECT_EQ(sha256_hex("abc"), abc);
+  EXPECT_EQ(file_packing_identity(abc), "a5efb88a0f4081396b299cf88142ef82f926364e3b80d448d679380e36a0a588");
+  EXPECT_NE(file_packing_identity(abc), file_packing_identity(sha256_hex("abd")));
+}

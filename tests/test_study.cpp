@@ -365,3 +365,155 @@ TEST(StudyErrors, NumberBeyondDoubleIsMalformedJsonOfTheFile) {
   }
   EXPECT_EQ(msg, "big.json: malformed JSON: number overflow parsing '1.1E666'");
 }
+
+// Setups read from a packing file (issue 12 item 5).
+namespace {
+
+// A simple cubic lattice of touching spheres: a valid packing, made in microseconds.
+Configuration lattice(int side, double radius_m) {
+  Configuration c;
+  const double a = 2 * radius_m;
+  c.box_m = side * a;
+  for (int i = 0; i < side; ++i)
+    for (int j = 0; j < side; ++j)
+      for (int k = 0; k < side; ++k) {
+        c.position_m.push_back(Vec3((i + 0.5) * a, (j + 0.5) * a, (k + 0.5) * a));
+        c.radius_m.push_back(radius_m);
+      }
+  return c;
+}
+
+std::string file_sha256(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream b;
+  b << in.rdbuf();
+  return sha256_hex(b.str());
+}
+
+// mini() with setup "f" read from `path` (digest `sha`, or none when empty) beside "a".
+ojson with_file_setup(const std::string& path, const std::string& sha) {
+  ojson d = mini();
+  d["setups"]["f"] = ojson::object();
+  d["setups"]["f"]["file"] = path;
+  if (!sha.empty()) d["setups"]["f"]["sha256"] = sha;
+  d["axes"]["setup"] = {"a", "f"};
+  return d;
+}
+
+}  // namespace
+
+TEST(StudyFromFile, FileSetupIsIdentifiedByItsBytesAndNotCrossedWithZ0) {
+  const sinter::test::TempDir tmp("file");
+  const std::string xyz = tmp.file("p.xyz"), copy = tmp.file("copy.xyz"), sinp = tmp.file("p.sinp");
+  write_configuration(lattice(5, 75e-9), xyz);
+  write_configuration(lattice(5, 75e-9), sinp);
+  std::filesystem::copy_file(xyz, copy);
+  const std::string sha = file_sha256(xyz);
+  const Study s = load(with_file_setup(xyz, sha));
+  // Setup a: 2 z0 x 2 variants; setup f: the 2 variants once, without z0.
+  ASSERT_EQ(s.runs.size(), 6u);
+  ASSERT_EQ(s.packings.size(), 3u);
+  std::set<std::string> file_runs;
+  for (const auto& r : s.runs) {
+    if (r.axes["setup"] != "f") continue;
+    EXPECT_FALSE(r.axes.contains("z0")) << r.axes.dump();
+    EXPECT_EQ(r.packing.id, file_packing_identity(sha));
+    EXPECT_EQ(r.packing.params["file"], xyz);
+    EXPECT_EQ(r.packing.params["sha256"], sha);
+    EXPECT_EQ(r.packing.params["n_particles"], 125);
+    file_runs.insert(r.id);
+  }
+  EXPECT_EQ(file_runs.size(), 2u);
+  // The same bytes elsewhere are the same packing and runs; other bytes (the .sinp of the same
+  // spheres) are another packing, so every run on it is new.
+  auto ids_of = [](const Study& st) {
+    std::set<std::string> ids;
+    for (const auto& r : st.runs)
+      if (r.axes["setup"] == "f") ids.insert(r.id);
+    return ids;
+  };
+  EXPECT_EQ(ids_of(load(with_file_setup(copy, sha))), file_runs);
+  const auto other = ids_of(load(with_file_setup(sinp, file_sha256(sinp))));
+  EXPECT_EQ(other.size(), 2u);
+  for (const auto& id : other) EXPECT_EQ(file_runs.count(id), 0u);
+  EXPECT_NE(file_packing_identity(sha), file_packing_identity(file_sha256(sinp)));
+}
+
+TEST(StudyFromFile, RelativePathIsTakenFromTheStudyFilesDirectory) {
+  const sinter::test::TempDir tmp("relfile");
+  std::filesystem::create_directories(tmp.path / "packings");
+  const std::string p = (tmp.path / "packings" / "p.xyz").string();
+  write_configuration(lattice(5, 75e-9), p);
+  const std::string study = tmp.file("s.json");
+  std::ofstream(study) << with_file_setup("packings/p.xyz", file_sha256(p)).dump(2);
+  const Study s = load_study(study);  // the test's working directory is elsewhere
+  bool seen = false;
+  for (const auto& r : s.runs)
+    if (r.axes["setup"] == "f") {
+      EXPECT_EQ(r.packing.params["file"], p);
+      seen = true;
+    }
+  EXPECT_TRUE(seen);
+}
+
+TEST(StudyFromFile, StopDensityIsCheckedAgainstTheFilesDensity) {
+  const sinter::test::TempDir tmp("filestop");
+  const std::string xyz = tmp.file("p.xyz");
+  write_configuration(lattice(5, 75e-9), xyz);  // density pi/6 = 0.5236
+  ojson d = with_file_setup(xyz, file_sha256(xyz));
+  d["axes"]["setup"] = {"f"};
+  d["base"]["stop"]["density"] = 0.52;
+  const std::string msg = error_of(d);
+  EXPECT_NE(msg.find("/stop/density"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("green density 0.5235987755982"), std::string::npos) << msg;
+}
+
+TEST(StudyFromFile, MissingUnreadableChangedOrUnpinnedFilesNameTheFileAndTheProblem) {
+  const sinter::test::TempDir tmp("badfile");
+  const std::string xyz = tmp.file("p.xyz"), junk = tmp.file("junk.xyz"), missing = tmp.file("none.xyz");
+  write_configuration(lattice(5, 75e-9), xyz);
+  std::ofstream(junk) << "not a packing\n";
+  const std::string sha = file_sha256(xyz);
+  std::string edited;
+  {
+    std::ifstream in(xyz);
+    std::ostringstream b;
+    b << in.rdbuf();
+    edited = b.str();
+  }
+  const auto at = edited.find_last_of("123456789");
+  ASSERT_NE(at, std::string::npos);
+  edited[at] = edited[at] == '1' ? '2' : '1';  // one digit of the last particle
+  const std::string changed = tmp.file("changed.xyz");
+  std::ofstream(changed) << edited;
+  struct Case {
+    const char* what;
+    ojson doc;
+    std::vector<std::string> parts;
+  } cases[] = {
+      {"missing", with_file_setup(missing, sha), {"mini.json: /setups/f/file: ", missing, "cannot open for reading"}},
+      {"not a packing", with_file_setup(junk, file_sha256(junk)), {"/setups/f/file: ", junk}},
+      {"changed", with_file_setup(changed, sha),
+       {"/setups/f/file: ", changed, "changed since the study was planned", file_sha256(changed), sha}},
+      {"no digest", with_file_setup(xyz, ""), {"mini.json: /setups/f: expected \"sha256\"", sha}},
+      {"bad digest", with_file_setup(xyz, "abc"), {"mini.json: /setups/f/sha256: expected what study.schema.json allows"}},
+      {"generator keys too", [&] {
+         ojson d = with_file_setup(xyz, sha);
+         d["setups"]["f"]["density"] = 0.5;
+         return d;
+       }(), {"/setups/f/density", "unknown key"}},
+      {"neither", [&] {
+         ojson d = mini();
+         d["setups"]["a"].erase("n_particles");
+         return d;
+       }(), {"mini.json: /setups/a: expected the required key \"n_particles\" (or \"file\" and \"sha256\""}},
+  };
+  const auto before = std::distance(std::filesystem::directory_iterator(tmp.path), {});
+  for (const auto& c : cases) {
+    const std::string msg = error_of(c.doc);
+    ASSERT_FALSE(msg.empty()) << c.what;
+    for (const auto& part : c.parts)
+      EXPECT_NE(msg.find(part), std::string::npos) << c.what << ": " << part << "\n -> " << msg;
+  }
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(tmp.path), {}), before);  // nothing written
+}

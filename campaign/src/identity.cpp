@@ -4,7 +4,8 @@
 //    1, 1.0 and 1e0 are one value; -0 is 0; integers beyond 2^53 are refused (not doubles);
 //  - id = SHA-256 hex of the canonical JSON of {"model_version" | "generator_version",
 //    "params" (resolved, execution-only keys removed), "packing" (run: the packing's id),
-//    "tables" (run: SHA-256 of the equilibrium-surface table file's bytes)}.
+//    "tables" (run: SHA-256 of the equilibrium-surface table file's bytes)};
+//  - a packing read from a file: SHA-256 of {"sha256": the file's digest, "source": "file"}.
 #include <openssl/evp.h>
 
 #include <cmath>
@@ -98,6 +99,10 @@ std::string packing_identity(const nlohmann::json& packing_params,
                              const std::string& generator_version) {
   return sha256_hex(canonical_json({{"generator_version", generator_version},
                                     {"params", without_execution_keys(packing_params)}}));
+}
+
+std::string file_packing_identity(const std::string& file_sha256) {
+  return sha256_hex(canonical_json({{"source", "file"}, {"sha256", file_sha256}}));
 }
 
 std::string run_identity(const nlohmann::json& run_params, const std::string& packing_id,

@@ -1,6 +1,7 @@
 // Studies: validation (schema, then meaning) and expansion into packings and runs.
 // Precedence of run parameters: defaults < "base" < axis values < matching "overrides" (in order).
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -90,7 +91,8 @@ void merge_into(json& dst, const json& src) {
 
 class StudyBuilder {
  public:
-  StudyBuilder(const ojson& doc, std::string where) : doc_(doc), where_(std::move(where)) {}
+  StudyBuilder(const ojson& doc, std::string where, std::filesystem::path base_dir)
+      : doc_(doc), where_(std::move(where)), base_dir_(std::move(base_dir)) {}
 
   Study build() {
     Study s;
@@ -109,11 +111,16 @@ class StudyBuilder {
  private:
   const ojson& doc_;
   std::string where_;
+  std::filesystem::path base_dir_;  // relative packing files are found from here
   std::uint64_t seed_ = 1;
   long replicates_ = 1;
   json base_ = json::object();
   PackingParams packing_common_;
   std::vector<std::pair<std::string, PackingParams>> setups_;
+  struct FileSetup {
+    std::string path, sha256;
+  };
+  std::map<std::string, FileSetup> file_setups_;  // setups read from a packing file, by name
   std::vector<Axis> axes_;
   std::vector<std::vector<std::size_t>> factors_;  // axis indices varying together
   struct Condition {
@@ -187,11 +194,55 @@ class StudyBuilder {
     }
   }
 
+  // A setup {"file": ..., "sha256": ...}: the file is read and checked now, so that a plan never
+  // names a packing that cannot be had; its density and size stand in for generator parameters.
+  void read_file_setup(const std::string& name, const json& v, const std::string& at) {
+    ObjectReader r(v, where_, at);
+    std::string file, sha;
+    r.string("file", file);
+    const bool has_sha = r.string("sha256", sha);
+    r.finish();
+    std::filesystem::path path(file);
+    if (path.is_relative()) path = base_dir_ / path;
+    path = std::filesystem::absolute(path).lexically_normal();
+    Configuration c;
+    try {
+      if (!has_sha) {
+        const std::string digest =
+            sha256_hex(read_file_bytes(path.string(), kMaxPackingFileBytes, "packing file"));
+        fail(where_, at,
+             "\"sha256\" with the file's digest, which pins the packing to the study (" + path.string() +
+                 " has \"" + digest + "\")",
+             "a packing file without it");
+      }
+      c = read_planned_packing(path.string(), sha);
+    } catch (const JsonError&) {
+      throw;
+    } catch (const InputError& e) {
+      throw JsonError(where_, r.pointer("file"), e.what());
+    }
+    PackingParams p;  // what the plan checks against: the file's density and size
+    p.n_particles = static_cast<long>(c.size());
+    p.density = c.density();
+    setups_.emplace_back(name, p);
+    file_setups_[name] = FileSetup{path.string(), sha};
+  }
+
   void read_setups() {
     const ojson& setups = doc_.at("setups");
     for (const auto& [name, value] : setups.items()) {
       const std::string at = pointer_append("/setups", name);
       const json v(value);
+      if (v.contains("file")) {
+        read_file_setup(name, v, at);
+        continue;
+      }
+      for (const char* k : {"n_particles", "density"})
+        if (!v.contains(k))
+          fail(where_, at,
+               std::string("the required key \"") + k +
+                   "\" (or \"file\" and \"sha256\" for a setup read from a packing file)",
+               "an object without it");
       ObjectReader r(v, where_, at);
       json mirror = json::object();
       for (const char* k : {"n_particles", "distribution", "density", "sigma_ln", "truncation_sigma"})
@@ -463,16 +514,24 @@ class StudyBuilder {
     json axes = json::object();
     std::string setup_name;
     double z0 = 0;
+    bool later_z0 = false;
     json merged = base_;
     for (std::size_t i = 0; i < axes_.size(); ++i) {
       const json& v = axes_[i].values[choice[i]];
       axes[axes_[i].name] = v;
       if (axes_[i].kind == AxisKind::setup) setup_name = v.get<std::string>();
-      else if (axes_[i].kind == AxisKind::z0) z0 = v.get<double>();
+      else if (axes_[i].kind == AxisKind::z0) z0 = v.get<double>(), later_z0 = choice[i] > 0;
       else merge_into(merged, nest(axes_[i].path, v));
     }
+
     const long rep = long(choice[replicate_axis()]);
-    if (replicates_ > 1) axes["replicate"] = rep;
+    // A packing file has its own Z0 and no seed: its runs are crossed with neither the z0 axis
+    // nor replicates (one per combination of the other axes, recorded without z0).
+    const auto file_setup = file_setups_.find(setup_name);
+    const bool from_file = file_setup != file_setups_.end();
+    if (from_file && (later_z0 || rep > 0)) return;
+    if (from_file) axes.erase("z0");
+    if (replicates_ > 1 && !from_file) axes["replicate"] = rep;
     for (auto& o : overrides_)
       if (matches(o, choice)) {
         ++o.used;
@@ -491,8 +550,10 @@ class StudyBuilder {
     PackingParams pp = std::find_if(setups_.begin(), setups_.end(), [&](const auto& x) {
                          return x.first == setup_name;
                        })->second;
-    pp.target_z = z0;
-    pp.seed = derive_seed(seed_, setup_name, z0, rep);
+    if (!from_file) {
+      pp.target_z = z0;
+      pp.seed = derive_seed(seed_, setup_name, z0, rep);
+    }
     if (p.stop.density > 0 && p.stop.density <= pp.density)
       fail(run_where, "/stop/density (resolved parameters)",
            "a stop density above the green density " + detail::number_text(pp.density) +
@@ -503,8 +564,15 @@ class StudyBuilder {
     run.study = s.name;
     run.axes = axes;
     run.params = to_json(p);
-    run.packing.params = to_json(pp);
-    run.packing.id = packing_identity(run.packing.params);
+    if (from_file) {
+      run.packing.params = {{"file", file_setup->second.path},
+                            {"sha256", file_setup->second.sha256},
+                            {"n_particles", pp.n_particles}};
+      run.packing.id = file_packing_identity(file_setup->second.sha256);
+    } else {
+      run.packing.params = to_json(pp);
+      run.packing.id = packing_identity(run.packing.params);
+    }
     run.id = run_identity(run.params, run.packing.id, table_sha256(p, run_where));
     if (auto it = run_index.find(run.id); it != run_index.end())
       fail(where_, "/axes",
@@ -521,7 +589,9 @@ class StudyBuilder {
 Study load(const std::string& text, const std::string& where, const std::string& path) {
   const ojson doc = detail::parse_json_text(text, where);
   detail::validate_against_schema(json(doc), "study.schema.json", where);
-  Study s = StudyBuilder(doc, where).build();
+  const std::filesystem::path base =
+      path.empty() ? std::filesystem::current_path() : std::filesystem::absolute(path).parent_path();
+  Study s = StudyBuilder(doc, where, base).build();
   s.path = path;
   s.file_sha256 = sha256_hex(text);
   return s;
@@ -540,6 +610,15 @@ std::string read_json_file(const std::string& path) {
 }  // namespace
 
 Study load_study(const std::string& path) { return load(read_json_file(path), path, path); }
+
+Configuration read_planned_packing(const std::string& path, const std::string& sha256) {
+  const std::string bytes = read_file_bytes(path, kMaxPackingFileBytes, "packing file");
+  const std::string digest = sha256_hex(bytes);
+  if (digest != sha256)
+    throw InputError(path + ": the packing file changed since the study was planned (its SHA-256 is now " +
+                     digest + ", the study names " + sha256 + ")");
+  return parse_configuration(bytes, path);
+}
 
 nlohmann::json parse_json_file(const std::string& path) {
   return nlohmann::json(detail::parse_json_text(read_json_file(path), path));

@@ -316,9 +316,17 @@ int make_packing(const MakePackingOptions& o) {
   return guarded("make-packing", o.params_path, [&] {
     auto doc = parse_json_file(o.params_path);
     if (doc.is_object()) doc.erase("threads");
-    auto params = packing_params_from_json(doc, o.params_path);
-    params.threads = o.threads;
-    Configuration c = generate_packing(params);
+    Configuration c;
+    if (doc.is_object() && doc.contains("file")) {
+      // A setup read from a file: checked against the digest the study was planned with.
+      if (!doc["file"].is_string() || !doc["sha256"].is_string())
+        throw InputError(o.params_path + ": a packing file's task needs \"file\" and \"sha256\" strings");
+      c = read_planned_packing(doc["file"].get<std::string>(), doc["sha256"].get<std::string>());
+    } else {
+      auto params = packing_params_from_json(doc, o.params_path);
+      params.threads = o.threads;
+      c = generate_packing(params);
+    }
     // Atomic: a temporary file with the same extension (the format follows it), then rename.
     fs::path out = o.out_path;
     fs::path tmp = out.parent_path() /

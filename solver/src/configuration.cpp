@@ -393,12 +393,15 @@ void write_configuration(const Configuration& c, const std::string& path) {
     throw InputError(path + ": unknown configuration file extension (expected .sinp or .xyz)");
 }
 
-Configuration read_configuration(const std::string& path) {
-  const std::string b = read_file_bytes(path, kMaxPackingFileBytes, "packing file");
+Configuration parse_configuration(const std::string& b, const std::string& path) {
   if (b.size() >= sizeof kMagic && std::memcmp(b.data(), kMagic, sizeof kMagic) == 0) return parse_binary(b, path);
   if (b.find('\0') != std::string::npos)
     throw InputError(path + ": not a configuration file (binary data without the .sinp magic)");
   return parse_xyz(b, path);
+}
+
+Configuration read_configuration(const std::string& path) {
+  return parse_configuration(read_file_bytes(path, kMaxPackingFileBytes, "packing file"), path);
 }
 
 }  // namespace sinter

@@ -30,6 +30,8 @@ void write_configuration_binary(const Configuration& c, const std::string& path)
 void write_configuration_xyz(const Configuration& c, const std::string& path);
 void write_configuration(const Configuration& c, const std::string& path);  // by extension
 Configuration read_configuration(const std::string& path);
+// The same on a file's bytes already read (so that what is parsed is what was hashed).
+Configuration parse_configuration(const std::string& bytes, const std::string& where);
 
 // Write `bytes` to `path` atomically (temporary file in the same directory, fsync, rename).
 void write_file_atomic(const std::string& path, const std::string& bytes);

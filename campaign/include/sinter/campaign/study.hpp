@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "sinter/configuration.hpp"
 #include "sinter/packing_generator.hpp"
 #include "sinter/params.hpp"
 
@@ -49,6 +50,12 @@ Study load_study_text(const std::string& text, const std::string& where);
 // column (malformed) or JSON Pointer (duplicate key). For --params files and the like.
 nlohmann::json parse_json_file(const std::string& path);
 
+// A setup read from a packing file (extended XYZ or .sinp) instead of generated: the study
+// names the file and the SHA-256 of its bytes when it was planned. Reads the file once, checks
+// the digest and parses those same bytes; throws InputError naming the file when it is missing,
+// unreadable, not a packing, or changed since (digest differs).
+Configuration read_planned_packing(const std::string& path, const std::string& sha256);
+
 // One row per run: index, a column per axis, the short run id and short packing id.
 std::string format_plan_table(const Study& study);
 // Ids as shown to people: the first 12 hex digits.
@@ -69,6 +76,8 @@ std::string canonical_json(const nlohmann::json& j);
 std::string sha256_hex(const std::string& bytes);
 std::string packing_identity(const nlohmann::json& packing_params,
                              const std::string& generator_version = kPackingGeneratorVersion);
+// A packing read from a file: its identity is its content, not where it lies.
+std::string file_packing_identity(const std::string& file_sha256);
 // tables_sha256: SHA-256 of the equilibrium-surface table file the run reads.
 std::string run_identity(const nlohmann::json& run_params, const std::string& packing_id,
                          const std::string& tables_sha256,
