@@ -1,6 +1,7 @@
 // SQLite store: connection, schema and migrations, and the domain operations of the engine.
 #include "sinter/campaign/store.hpp"
 
+#include <fcntl.h>
 #include <sys/statfs.h>
 #include <unistd.h>
 
@@ -155,6 +156,27 @@ CREATE VIEW summaries AS
          s.failure_message, s.stop_reason, s.out_of_range_fraction, s.law_evaluations,
          s.cg_iterations_total, s.neighbor_rebuilds, s.solves, s.rejected_steps, s.factorizations
   FROM run_summary s JOIN task t ON t.id = s.run_id;
+)sql",
+      // 3: shards and merges (issue 13): which shard and SLURM task produced a run, and the
+      // results a merge kept aside because another copy of the run differs.
+      R"sql(
+ALTER TABLE run_provenance ADD COLUMN shard TEXT;
+ALTER TABLE run_provenance ADD COLUMN slurm_job_id TEXT;
+ALTER TABLE run_provenance ADD COLUMN slurm_array_task_id TEXT;
+DROP VIEW provenance;
+CREATE VIEW provenance AS
+  SELECT task_id AS run_id, engine_version, model_version, git_describe, source_dir, compiler,
+         build_flags, host, kernel, cpu_model, cpu_count, jobs, threads_per_run, seed, study,
+         study_sha256, attempts, wall_s, user_s, sys_s, peak_rss_kb, sqlite_version, recorded_at,
+         shard, slurm_job_id, slurm_array_task_id
+  FROM run_provenance;
+CREATE TABLE merge_conflict(
+  run_id TEXT NOT NULL, shard_db TEXT NOT NULL, shard TEXT, kept_sha256 TEXT NOT NULL,
+  incoming_sha256 TEXT NOT NULL, incoming_summary TEXT NOT NULL, incoming_provenance TEXT,
+  PRIMARY KEY (run_id, incoming_sha256));
+CREATE VIEW merge_conflicts AS
+  SELECT run_id, shard_db, shard, kept_sha256, incoming_sha256, incoming_summary,
+         incoming_provenance FROM merge_conflict;
 )sql",
   };
   return m;
@@ -462,9 +484,8 @@ void Store::register_study(const Study& s) {
     db_.prepare("DELETE FROM axis_value WHERE study = ?").bind(1, s.name).run();
     auto mem = db_.prepare("INSERT OR REPLACE INTO member(study, run_id, ordinal, axes) VALUES (?, ?, ?, ?)");
     auto ax = db_.prepare("INSERT OR REPLACE INTO axis_value(study, run_id, name, value) VALUES (?, ?, ?, ?)");
-    long ordinal = 0;
     for (const auto& r : s.runs) {
-      mem.bind(1, s.name).bind(2, r.id).bind(3, ordinal++).bind(4, r.axes.dump()).run();
+      mem.bind(1, s.name).bind(2, r.id).bind(3, r.ordinal).bind(4, r.axes.dump()).run();
       for (auto it = r.axes.begin(); it != r.axes.end(); ++it) {
         ax.bind(1, s.name).bind(2, r.id).bind(3, it.key());
         const auto& v = it.value();
@@ -734,15 +755,22 @@ bool Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
                       "model_version, git_describe, source_dir, compiler, build_flags, host, "
                       "kernel, cpu_model, cpu_count, jobs, threads_per_run, seed, study, "
                       "study_sha256, attempts, wall_s, user_s, sys_s, peak_rss_kb, "
-                      "sqlite_version, recorded_at) SELECT ?1,?2,?3,?4,?5,?6,?7,?8,?9,?10,?11,"
+                      "sqlite_version, recorded_at, shard, slurm_job_id, slurm_array_task_id) "
+                      "SELECT ?1,?2,?3,?4,?5,?6,?7,?8,?9,?10,?11,"
                       "?12,?13,?14,?15,?16, count(*), total(wall_s), total(user_s), "
-                      "total(sys_s), max(peak_rss_kb), ?17, {} FROM attempt WHERE task_id = ?1",
+                      "total(sys_s), max(peak_rss_kb), ?17, {}, ?18, ?19, ?20 FROM attempt "
+                      "WHERE task_id = ?1",
                       kNow))
           .bind(1, t.id).bind(2, p.engine_version).bind(3, p.model_version)
           .bind(4, p.git_describe).bind(5, p.source_dir).bind(6, p.compiler)
           .bind(7, p.build_flags).bind(8, p.host).bind(9, p.kernel).bind(10, p.cpu_model)
           .bind(11, p.cpu_count).bind(12, p.jobs).bind(13, p.threads_per_run).bind(14, p.seed)
-          .bind(15, p.study).bind(16, p.study_sha256).bind(17, p.sqlite_version).run();
+          .bind(15, p.study).bind(16, p.study_sha256).bind(17, p.sqlite_version)
+          .bind(18, p.shard.empty() ? std::optional<std::string>() : p.shard)
+          .bind(19, p.slurm_job_id.empty() ? std::optional<std::string>() : p.slurm_job_id)
+          .bind(20, p.slurm_array_task_id.empty() ? std::optional<std::string>()
+                                                  : p.slurm_array_task_id)
+          .run();
     }
     return true;
   });
@@ -840,6 +868,269 @@ std::vector<std::string> Store::verify() {
       "b.seq = a.seq + 1 WHERE b.t_s < a.t_s");
   while (mono.step()) problems.push_back("run " + mono.text(0) + ": sample times decrease");
   return problems;
+}
+
+int Store::interrupt_running(const std::string& why) {
+  return db_.write([&] {
+    db_.prepare(fmt::format(
+                    "UPDATE attempt SET ended_at = {}, outcome = 'interrupted', failure_class = "
+                    "'engine_lost' WHERE ended_at IS NULL AND task_id IN (SELECT id FROM task "
+                    "WHERE status = 'running')",
+                    kNow))
+        .run();
+    db_.prepare("UPDATE task SET status = 'interrupted', owner_pid = NULL, owner_start_ticks = NULL, "
+                "owner_boot_id = NULL, owner_host = NULL, child_pid = NULL, failure_class = "
+                "'engine_lost', failure_message = ? WHERE status = 'running'")
+        .bind(1, why).run();
+    return static_cast<int>(db_.changes());
+  });
+}
+
+namespace {
+void fsync_path(const fs::path& p, bool directory) {
+  int fd = ::open(p.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
+  if (fd < 0) return;
+  ::fsync(fd);
+  ::close(fd);
+}
+
+// A value as text that tells every stored value apart (doubles in shortest round-trip form).
+std::string value_text(const Statement& st, int c) {
+  switch (st.type(c)) {
+    case SQLITE_NULL: return "N";
+    case SQLITE_INTEGER: return "i" + std::to_string(st.int64(c));
+    case SQLITE_FLOAT: return fmt::format("f{}", st.real(c));
+    default: return "t" + std::to_string(st.text(c).size()) + ":" + st.text(c);
+  }
+}
+
+nlohmann::json row_json(const Statement& st) {
+  nlohmann::json j = nlohmann::json::object();
+  for (int c = 0; c < st.columns(); ++c) {
+    switch (st.type(c)) {
+      case SQLITE_NULL: j[st.column_name(c)] = nullptr; break;
+      case SQLITE_INTEGER: j[st.column_name(c)] = st.int64(c); break;
+      case SQLITE_FLOAT: j[st.column_name(c)] = st.real(c); break;
+      default: j[st.column_name(c)] = st.text(c);
+    }
+  }
+  return j;
+}
+
+// What a run computed, in schema `sch`: its summary and its curve without the wall times (two
+// executions of one run differ in those only).
+std::string result_sha256(Db& db, const std::string& sch, const std::string& run_id) {
+  std::string text;
+  auto sum = db.prepare(fmt::format("SELECT * FROM {}.run_summary WHERE run_id = ?", sch));
+  sum.bind(1, run_id);
+  while (sum.step())
+    for (int c = 0; c < sum.columns(); ++c) text += value_text(sum, c) + "|";
+  auto smp = db.prepare(fmt::format("SELECT * FROM {}.sample WHERE run_id = ? ORDER BY seq", sch));
+  smp.bind(1, run_id);
+  while (smp.step()) {
+    text += "\n";
+    for (int c = 0; c < smp.columns(); ++c)
+      if (smp.column_name(c) != "wall_s") text += value_text(smp, c) + "|";
+  }
+  return sha256_hex(text);
+}
+
+std::string relative_or_absolute(const fs::path& base, const fs::path& p) {
+  auto a = fs::absolute(p).lexically_normal();
+  auto r = a.lexically_relative(fs::absolute(base).lexically_normal());
+  return r.empty() || *r.begin() == ".." ? a.string() : r.string();
+}
+}  // namespace
+
+void Store::publish_to(const std::string& dest) {
+  const fs::path d = fs::absolute(dest);
+  const fs::path tmp = d.parent_path() / fmt::format(".{}.tmp-{}", d.filename().string(), getpid());
+  std::error_code ec;
+  fs::remove(tmp, ec);
+  try {
+    db_.prepare("VACUUM INTO ?").bind(1, tmp.string()).run();
+    sqlite3* h = nullptr;
+    int rc = sqlite3_open_v2(tmp.c_str(), &h, SQLITE_OPEN_READWRITE, nullptr);
+    if (rc == SQLITE_OK) rc = sqlite3_exec(h, "PRAGMA journal_mode=DELETE", nullptr, nullptr, nullptr);
+    if (rc != SQLITE_OK) {
+      std::string msg = h ? sqlite3_errmsg(h) : sqlite3_errstr(rc);
+      sqlite3_close_v2(h);
+      throw std::runtime_error(fmt::format("{}: SQLite error {}: {}", tmp.string(), rc, msg));
+    }
+    sqlite3_close_v2(h);
+    fsync_path(tmp, false);
+    fs::rename(tmp, d);
+    fsync_path(d.parent_path(), true);
+  } catch (...) {
+    fs::remove(tmp, ec);
+    throw;
+  }
+}
+
+std::vector<std::string> Store::quick_check() {
+  std::vector<std::string> problems;
+  auto st = db_.prepare("PRAGMA quick_check");
+  while (st.step())
+    if (st.text(0) != "ok") problems.push_back(st.text(0));
+  return problems;
+}
+
+Store::MergeReport Store::merge_shard(const std::string& shard_path, const std::string& db_dir) {
+  if (fs::exists(db_.path()) && fs::equivalent(shard_path, db_.path()))
+    throw InputError(shard_path + ": is the database being merged into");
+  MergeReport rep;
+  db_.prepare("ATTACH DATABASE ? AS s").bind(1, shard_path).run();
+  struct Detach {
+    Db& db;
+    ~Detach() {
+      try { db.exec("DETACH DATABASE s"); } catch (...) {}
+    }
+  } detach{db_};
+  const fs::path shard_dir = fs::absolute(shard_path).parent_path();
+  const fs::path my_dir = fs::absolute(db_dir);
+  db_.write([&] {
+    // Studies: the first copy is kept; a shard of another version of the study file is noted.
+    auto studies = db_.prepare(
+        "SELECT s.name, s.file_sha256, m.file_sha256 FROM s.study s LEFT JOIN main.study m "
+        "USING (name)");
+    while (studies.step())
+      if (!studies.is_null(2) && studies.text(1) != studies.text(2))
+        rep.notes.push_back(fmt::format("study {}: file sha256 {} in {}, {} here (the earlier "
+                                        "registration is kept)",
+                                        studies.text(0), short_id(studies.text(1)), shard_path,
+                                        short_id(studies.text(2))));
+    // The earliest registration wins, whatever the order of the merges.
+    db_.exec("INSERT INTO main.study SELECT * FROM s.study WHERE true ON CONFLICT(name) DO UPDATE "
+             "SET path = excluded.path, file_sha256 = excluded.file_sha256, document = "
+             "excluded.document, axis_names = excluded.axis_names, registered_at = "
+             "excluded.registered_at, updated_at = excluded.updated_at WHERE "
+             "(excluded.registered_at, excluded.updated_at, excluded.file_sha256) < "
+             "(registered_at, updated_at, file_sha256)");
+    db_.exec("INSERT OR IGNORE INTO main.member SELECT * FROM s.member");
+    db_.exec("INSERT OR IGNORE INTO main.axis_value SELECT * FROM s.axis_value");
+
+    auto rank = [](const std::string& status) { return status == "done" ? 3 : status == "failed" ? 2 : 1; };
+    auto copy_task = [&](const std::string& id, bool replace) {
+      for (const char* t : {"task", "attempt", "sample", "run_summary", "run_provenance"}) {
+        const std::string key = std::string(t) == "task" ? "id"
+                                : std::string(t) == "attempt" || std::string(t) == "run_provenance"
+                                    ? "task_id" : "run_id";
+        if (replace) db_.prepare(fmt::format("DELETE FROM main.{} WHERE {} = ?", t, key)).bind(1, id).run();
+        db_.prepare(fmt::format("INSERT INTO main.{0} SELECT * FROM s.{0} WHERE {1} = ?", t, key))
+            .bind(1, id).run();
+      }
+      // The copy is a snapshot: what ran then is no longer running anywhere we could know of.
+      db_.prepare("UPDATE main.task SET status = 'interrupted', owner_pid = NULL, "
+                  "owner_start_ticks = NULL, owner_boot_id = NULL, owner_host = NULL, "
+                  "child_pid = NULL WHERE id = ? AND status = 'running'")
+          .bind(1, id).run();
+    };
+    auto tasks = db_.prepare(
+        "SELECT s.id, s.kind, s.status, s.attempts, coalesce(s.heartbeat_at, ''), "
+        "coalesce(s.finished_at, ''), m.status, m.attempts, coalesce(m.heartbeat_at, ''), "
+        "coalesce(m.finished_at, ''), s.artifact FROM s.task s LEFT JOIN main.task m USING (id) "
+        "ORDER BY s.kind, s.id");
+    while (tasks.step()) {
+      const std::string id = tasks.text(0), in_status = tasks.text(2);
+      const bool packing = tasks.text(1) == "packing", present = !tasks.is_null(6);
+      const std::string ex_status = present ? tasks.text(6) : "";
+      bool copy = false, replace = false;
+      if (!present) {
+        copy = true;
+      } else if (ex_status == "done") {
+        // Two done copies of one result: the earlier finished one is kept, in any merge order.
+        const bool earlier = in_status == "done" && tasks.text(5) < tasks.text(9);
+        if (packing) {
+          replace = earlier;
+        } else if (in_status == "done" &&
+                   result_sha256(db_, "main", id) != result_sha256(db_, "s", id)) {
+          auto sum = db_.prepare("SELECT * FROM s.run_summary WHERE run_id = ?");
+          sum.bind(1, id);
+          nlohmann::json summary = sum.step() ? row_json(sum) : nlohmann::json();
+          auto pv = db_.prepare("SELECT * FROM s.run_provenance WHERE task_id = ?");
+          pv.bind(1, id);
+          nlohmann::json prov = pv.step() ? row_json(pv) : nlohmann::json();
+          db_.prepare("INSERT OR IGNORE INTO main.merge_conflict VALUES (?, ?, ?, ?, ?, ?, ?)")
+              .bind(1, id).bind(2, shard_path)
+              .bind(3, prov.value("shard", nlohmann::json()).is_string() ? prov["shard"].get<std::string>() : "")
+              .bind(4, result_sha256(db_, "main", id)).bind(5, result_sha256(db_, "s", id))
+              .bind(6, summary.dump()).bind(7, prov.dump()).run();
+          ++rep.conflicts;
+          rep.conflict_runs.push_back(id);
+        } else if (in_status == "done") {
+          replace = earlier;
+          if (!replace) ++rep.runs_unchanged;
+        } else {
+          ++rep.runs_kept;
+        }
+      } else {
+        // Neither done, or the incoming one done: the further one wins, ties keep what is here.
+        auto key = [&](int c) {
+          const std::string st = tasks.text(c) == "running" ? "interrupted" : tasks.text(c);
+          return std::make_tuple(rank(st), tasks.int64(c + 1), tasks.text(c + 2), tasks.text(c + 3));
+        };
+        replace = key(2) > key(6);
+        if (!replace && !packing) ++rep.runs_unchanged;
+      }
+      if (copy || replace) {
+        copy_task(id, replace);
+        if (packing) {
+          if (!tasks.is_null(10))
+            db_.prepare("UPDATE main.task SET artifact = ? WHERE id = ?")
+                .bind(1, relative_or_absolute(my_dir, shard_dir / tasks.text(10)))
+                .bind(2, id).run();
+          ++(replace ? rep.packings_replaced : rep.packings_added);
+        } else {
+          ++(replace ? rep.runs_replaced : rep.runs_added);
+        }
+      }
+    }
+    rebuild_runs_view();
+  });
+  return rep;
+}
+
+std::string Store::content_sha256() {
+  return db_.read([&] {
+    std::string text;
+    std::vector<std::string> tables;
+    auto st = db_.prepare("SELECT name FROM sqlite_schema WHERE type = 'table' AND name NOT LIKE "
+                          "'sqlite_%' ORDER BY name");
+    while (st.step()) tables.push_back(st.text(0));
+    for (const auto& t : tables) {
+      auto cols = db_.prepare("SELECT * FROM " + quote_ident(t) + " LIMIT 0");
+      std::string order;
+      for (int c = 1; c <= cols.columns(); ++c) order += (c > 1 ? "," : "") + std::to_string(c);
+      text += "\n#" + t;
+      auto rows = db_.prepare("SELECT * FROM " + quote_ident(t) + " ORDER BY " + order);
+      while (rows.step()) {
+        text += "\n";
+        for (int c = 0; c < rows.columns(); ++c) text += value_text(rows, c) + "|";
+      }
+    }
+    return sha256_hex(text);
+  });
+}
+
+void copy_database(const std::string& from, const std::string& to) {
+  sqlite3 *src = nullptr, *dst = nullptr;
+  auto fail = [&](sqlite3* h, const std::string& where) {
+    std::string msg = h ? sqlite3_errmsg(h) : "out of memory";
+    sqlite3_close_v2(src);
+    sqlite3_close_v2(dst);
+    throw std::runtime_error(fmt::format("{}: SQLite: {}", where, msg));
+  };
+  if (sqlite3_open_v2(from.c_str(), &src, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) fail(src, from);
+  if (sqlite3_open_v2(to.c_str(), &dst, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) != SQLITE_OK)
+    fail(dst, to);
+  sqlite3_busy_timeout(src, 30000);
+  sqlite3_backup* b = sqlite3_backup_init(dst, "main", src, "main");
+  if (!b) fail(dst, to);
+  int rc = sqlite3_backup_step(b, -1);
+  sqlite3_backup_finish(b);
+  if (rc != SQLITE_DONE) fail(dst, to + " (copying " + from + ")");
+  sqlite3_close_v2(src);
+  sqlite3_close_v2(dst);
 }
 
 std::string status_text(const StatusCounts& c) {

@@ -500,6 +500,7 @@ class StudyBuilder {
            json(p.stop.density));
 
     RunSpec run;
+    run.ordinal = static_cast<long>(s.runs.size());
     run.study = s.name;
     run.axes = axes;
     run.params = to_json(p);

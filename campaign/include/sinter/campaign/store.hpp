@@ -124,7 +124,7 @@ class Db {
   std::string path_;
 };
 
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 inline constexpr std::int32_t kApplicationId = 0x53494e54;  // "SINT"
 
 // Filesystem magic numbers (statfs f_type) on which SQLite's WAL is unsafe; returns the name
@@ -171,6 +171,7 @@ struct ProvenanceInfo {
   int cpu_count = 0, jobs = 0, threads_per_run = 0;
   std::optional<std::int64_t> seed;
   std::string study, study_sha256;
+  std::string shard, slurm_job_id, slurm_array_task_id;  // of a shard engine; empty otherwise
 };
 
 struct StatusCounts {
@@ -235,6 +236,36 @@ class Store {
   // PRAGMA integrity_check plus: every done run has samples and a summary. Returns problems.
   std::vector<std::string> verify();
 
+  // Marks every running task interrupted: a shard engine that restored its shard owns them all
+  // (whatever ran them is gone, perhaps on another node, where owner_alive cannot tell).
+  int interrupt_running(const std::string& why);
+
+  // A consistent copy at `dest`: VACUUM INTO a temporary file beside it, switched to rollback
+  // journal mode (readable on a network filesystem), fsynced, renamed over `dest`. A reader sees
+  // the old copy or the new one, never a half-written file.
+  void publish_to(const std::string& dest);
+
+  // PRAGMA quick_check; empty when ok.
+  std::vector<std::string> quick_check();
+
+  // Merges the shard database `shard_path` (validated by the caller) into this one in ONE
+  // transaction, keyed by run id: a run missing here is copied; one that arrives done replaces
+  // one that is not; of two unfinished copies the later (more attempts, later heartbeat) wins;
+  // a done run that arrives with a different result (curve or summary) is a conflict, kept
+  // aside in merge_conflict, and the one here stays. No clock is read: merging the same shard
+  // again changes nothing.
+  struct MergeReport {
+    long runs_added = 0, runs_replaced = 0, runs_unchanged = 0, runs_kept = 0, conflicts = 0;
+    long packings_added = 0, packings_replaced = 0;
+    std::vector<std::string> notes;  // study files that differ between shards
+    std::vector<std::string> conflict_runs;
+  };
+  // `db_dir`: the directory the merged db will live in (packing paths are made relative to it).
+  MergeReport merge_shard(const std::string& shard_path, const std::string& db_dir);
+
+  // SHA-256 over every table's rows in a canonical order: equal for equal content.
+  std::string content_sha256();
+
   std::optional<std::string> meta(const std::string& key);
   void set_meta(const std::string& key, const std::string& value);
 
@@ -243,5 +274,9 @@ class Store {
 };
 
 std::string status_text(const StatusCounts& c);
+
+// Copies the database `from` (any journal mode, read only) into a new file `to` with SQLite's
+// backup API.
+void copy_database(const std::string& from, const std::string& to);
 
 }  // namespace sinter::campaign

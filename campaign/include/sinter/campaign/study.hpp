@@ -29,6 +29,7 @@ struct RunSpec {
   nlohmann::json axes;     // axis name -> value, for the `runs` view
   nlohmann::json params;   // resolved SimulationParams as JSON (canonical form)
   PackingSpec packing;
+  long ordinal = 0;        // position in the full expansion (kept when a shard takes a subset)
 };
 
 struct Study {
