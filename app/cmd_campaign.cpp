@@ -13,6 +13,7 @@
 #include "sinter/campaign/export.hpp"
 #include "sinter/campaign/plot.hpp"
 #include "sinter/campaign/scheduler.hpp"
+#include "sinter/campaign/shard.hpp"
 #include "sinter/campaign/store.hpp"
 #include "sinter/campaign/study.hpp"
 #include "sinter/campaign/worker.hpp"
@@ -79,6 +80,55 @@ int print_status(const std::string& db_path, const std::string& only_study) {
   });
 }
 
+// A submitted campaign: each shard from its published copy, the jobs from squeue (no sacct).
+void print_shard_status(const std::string& manifest_path) {
+  auto m = nlohmann::json::parse(read_text_file(manifest_path), nullptr, false);
+  if (!m.is_object() || !m.contains("shard"))
+    throw InputError(manifest_path + ": not a sinter campaign manifest");
+  const std::string study = m.value("study", std::string());
+  std::string array_id, merge_id;
+  const fs::path jobs = fs::path(manifest_path).parent_path() / "jobs.json";
+  if (fs::exists(jobs)) {
+    auto j = nlohmann::json::parse(read_text_file(jobs.string()), nullptr, false);
+    if (j.is_object()) {
+      array_id = j.value("array_job_id", std::string());
+      merge_id = j.value("merge_job_id", std::string());
+    }
+  }
+  QueueState q = array_id.empty() ? QueueState{} : squeue_state(array_id, merge_id);
+  std::printf("campaign %s: %zu shards, %ld runs; array job %s, merge job %s\n",
+              fs::path(manifest_path).parent_path().c_str(), m["shard"].size(),
+              m.value("runs", 0L), array_id.empty() ? "(not submitted)" : array_id.c_str(),
+              merge_id.empty() ? "-" : merge_id.c_str());
+  if (!q.error.empty()) std::printf("  queue unknown (%s)\n", q.error.c_str());
+  StatusCounts all;
+  for (const auto& sh : m["shard"]) {
+    const std::string idx = std::to_string(sh.value("index", -1));
+    const long expected = static_cast<long>(sh.value("runs", nlohmann::json::array()).size());
+    std::string queue = array_id.empty() || !q.error.empty() ? "" :
+                        q.tasks.count(idx) ? "  slurm " + q.tasks[idx] : "  slurm: not in queue";
+    std::optional<PublishedShard> p;
+    try {
+      p = read_published_shard(sh.value("db", std::string()), study);
+    } catch (const std::exception& e) {
+      std::printf("  shard %s: %s%s\n", idx.c_str(), e.what(), queue.c_str());
+      continue;
+    }
+    if (!p) {
+      std::printf("  shard %s: %ld runs, not published yet%s\n", idx.c_str(), expected, queue.c_str());
+      all.total += expected;
+      all.queued += expected;
+      continue;
+    }
+    std::printf("  shard %s: %s  (published %s, #%ld)%s\n", idx.c_str(), status_text(p->counts).c_str(),
+                p->published_at.c_str(), p->publish_seq, queue.c_str());
+    all.total += p->counts.total, all.done += p->counts.done, all.running += p->counts.running;
+    all.failed += p->counts.failed, all.queued += p->counts.queued, all.interrupted += p->counts.interrupted;
+  }
+  std::printf("  all shards: %s%s\n", status_text(all).c_str(),
+              q.tasks.count("merge") ? ("; merge job " + q.tasks["merge"]).c_str() : "");
+}
+
 }  // namespace
 
 void register_campaign(CLI::App& app) {
@@ -99,9 +149,83 @@ void register_campaign(CLI::App& app) {
     c->add_option("--max-attempts", o->max_attempts, "Attempts for retryable failures")->check(CLI::PositiveNumber);
     c->add_flag("--retry-failed", o->retry_failed, "Re-queue failed runs of the study");
     c->add_flag("--quiet,-q", o->quiet, "No progress output");
+    c->add_option("--shard", o->shard, "Only shard I of N (I/N, from 0): a shard db on --scratch, "
+                                       "published to <db>.campaign/shards (docs/slurm.md)");
+    c->add_option("--scratch", o->scratch, "Node-local directory of the shard db (default $TMPDIR, else /tmp)");
+    c->add_option("--publish-s", o->publish_s, "Shard: publish at least this often, s")->check(CLI::PositiveNumber);
     c->callback([o] {
+      if (o->shard.empty() && (!o->scratch.empty()))
+        throw InputError("campaign run: --scratch is for --shard I/N only");
       auto rep = run_campaign(*o);
       if (rep.exit_code() != 0) throw CLI::RuntimeError(rep.exit_code());
+    });
+  }
+  // ---- campaign submit
+  {
+    auto o = std::make_shared<SubmitOptions>();
+    auto slurm = std::make_shared<bool>(false);
+    auto* c = camp->add_subcommand("submit", "Run a study as a SLURM job array of shards and a merge job");
+    c->add_option("study", o->study_path, "Study JSON file")->required();
+    c->add_flag("--slurm", *slurm, "Submit to SLURM (the only scheduler so far)")->required();
+    c->add_option("--shards", o->shards, "Array tasks, each running one shard of the runs")->required();
+    c->add_option("--db", o->db_path, "Merged SQLite store (default results/<study>.db); the "
+                                      "campaign directory <db>.campaign goes beside it");
+    c->add_option("--max-parallel", o->max_parallel, "Array tasks running at once (--array=...%K)")
+        ->check(CLI::PositiveNumber);
+    c->add_option("--partition", o->partition, "SLURM partition");
+    c->add_option("--time", o->time_limit, "Time limit of each task (sbatch --time)");
+    c->add_option("--cpus-per-task", o->cpus_per_task, "Cores of each task (= its concurrent runs)")
+        ->check(CLI::PositiveNumber);
+    c->add_option("--sbatch-arg", o->sbatch_args, "Extra sbatch argument (repeatable), e.g. --sbatch-arg=--account=X")
+        ->allow_extra_args(false);
+    c->add_option("--sinter", o->sinter_binary, "The sinter executable the jobs run (default this one)");
+    c->add_flag("--dry-run", o->dry_run, "Write the scripts and print the sbatch commands; submit nothing");
+    c->callback([o] {
+      auto r = submit_campaign(*o);
+      auto cmd = [](const std::vector<std::string>& v) {
+        std::string s;
+        for (const auto& a : v) s += (s.empty() ? "" : " ") + a;
+        return s;
+      };
+      std::printf("manifest: %s\narray script: %s\nmerge script: %s\n", r.plan.manifest_path.c_str(),
+                  r.plan.array_script.c_str(), r.plan.merge_script.c_str());
+      if (o->dry_run) {
+        std::printf("dry run, would run:\n  %s\n  %s\n", cmd(r.plan.array_command).c_str(),
+                    cmd(r.plan.merge_command).c_str());
+        return;
+      }
+      std::printf("submitted: array job %s (%d shards), merge job %s (afterany:%s)\n",
+                  r.array_job_id.c_str(), o->shards, r.merge_job_id.c_str(), r.array_job_id.c_str());
+    });
+  }
+  // ---- campaign merge
+  {
+    auto o = std::make_shared<MergeOptions>();
+    auto* c = camp->add_subcommand("merge", "Merge shard databases into one (idempotent, keyed by run id)");
+    c->add_option("--db", o->db_path, "The merged SQLite store (created when missing)")->required();
+    c->add_option("shards", o->shards, "Shard databases");
+    c->add_option("--manifest", o->manifest, "The shards of a submitted campaign (<db>.campaign/manifest.json)");
+    c->add_option("--scratch", o->scratch, "Merge on a copy in this local directory, then publish it "
+                                           "over --db (for a --db on a network filesystem)");
+    c->add_flag("--allow-missing", o->allow_missing, "Merge the shards that exist; exit 3 if some are missing");
+    c->callback([o] {
+      auto r = merge_shards(*o);
+      long conflicts = 0;
+      for (const auto& [path, m] : r.merged) {
+        std::printf("%s: %ld runs added, %ld replaced by a further copy, %ld unchanged, %ld kept "
+                    "(newer here), %ld conflicts; %ld packings added\n",
+                    path.c_str(), m.runs_added, m.runs_replaced, m.runs_unchanged, m.runs_kept,
+                    m.conflicts, m.packings_added + m.packings_replaced);
+        for (const auto& n : m.notes) std::printf("  note: %s\n", n.c_str());
+        for (const auto& id : m.conflict_runs)
+          std::printf("  conflict: run %s arrived done with another result; the one in %s is kept, "
+                      "the other is in the merge_conflicts view\n", short_id(id).c_str(), o->db_path.c_str());
+        conflicts += m.conflicts;
+      }
+      for (const auto& m : r.missing) std::printf("missing: %s (not merged)\n", m.c_str());
+      std::printf("%s: content sha256 %s\n", o->db_path.c_str(), r.content_sha256.c_str());
+      if (!r.missing.empty()) throw CLI::RuntimeError(3);
+      if (conflicts > 0) throw CLI::RuntimeError(4);
     });
   }
   // ---- campaign plan
@@ -131,7 +255,10 @@ void register_campaign(CLI::App& app) {
         if (path.empty()) path = default_db_path(s);
       }
       if (path.empty()) throw InputError("campaign status: give a STUDY file or --db PATH");
-      print_status(path, name);
+      const fs::path manifest = fs::path(campaign_dir(path)) / "manifest.json";
+      const bool submitted = fs::exists(manifest);
+      if (submitted) print_shard_status(manifest.string());
+      if (!submitted || fs::exists(path)) print_status(path, name);
     });
   }
   // ---- campaign verify

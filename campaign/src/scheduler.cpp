@@ -4,6 +4,7 @@
 #include "sinter/campaign/scheduler.hpp"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -13,8 +14,10 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <optional>
 #include <thread>
@@ -23,6 +26,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sinter/campaign/provenance.hpp"
+#include "sinter/campaign/shard.hpp"
 #include "sinter/campaign/study.hpp"
 #include "sinter/campaign/worker.hpp"
 #include "sinter/binary_io.hpp"
@@ -129,7 +133,16 @@ class Engine {
       if (r.packing.params.contains("seed") && r.packing.params["seed"].is_number())
         seed_[r.id] = r.packing.params["seed"].get<std::int64_t>();
     tty_ = !o.quiet && isatty(STDERR_FILENO);
+    if (!o.shard.empty()) {
+      prov_.shard = o.shard;
+      auto env = [](const char* k) { const char* v = std::getenv(k); return std::string(v ? v : ""); };
+      prov_.slurm_job_id = env("SLURM_ARRAY_JOB_ID").empty() ? env("SLURM_JOB_ID") : env("SLURM_ARRAY_JOB_ID");
+      prov_.slurm_array_task_id = env("SLURM_ARRAY_TASK_ID");
+    }
   }
+
+  // Called after each recorded run, every publish_s while running, and when the engine stops.
+  void on_publish(std::function<void()> f) { publish_ = std::move(f); }
 
   CampaignReport run();
 
@@ -157,11 +170,26 @@ class Engine {
   bool stopping_ = false;
   std::string resource_stop_;  // what ran out; non-empty: start no new task
   std::map<pid_t, Child> children_;
+  std::function<void()> publish_;
+  clock_type::time_point last_publish_ = clock_type::now();
+  void publish();
   int launched_ = 0, finished_runs_ = 0;
   clock_type::time_point t0_ = clock_type::now();
   clock_type::time_point last_draw_{}, last_beat_{}, last_takeover_{};
   std::string last_line_;
 };
+
+void Engine::publish() {
+  if (!publish_) return;
+  last_publish_ = clock_type::now();
+  try {
+    publish_();
+  } catch (const std::exception& e) {
+    // The local shard keeps everything; the next publish (or the next task) catches up.
+    print_event(fmt::format("publishing the shard failed: {}", e.what()));
+    if (is_resource_failure(e)) stop_for_resource(fmt::format("publishing the shard: {}", e.what()));
+  }
+}
 
 void Engine::stop_for_resource(const std::string& message) {
   if (!resource_stop_.empty()) return;
@@ -429,6 +457,7 @@ void Engine::finish(Child& c, int status, const rusage& ru) {
     print_event(fmt::format("{}: taken over by another engine; its files are left for it", what));
     return;
   }
+  if (is_run && (o.status == "done" || o.status == "failed")) publish();
   if (is_run && result) {
     ++finished_runs_;
     // Recorded: the checkpoint and result are no longer needed (starts.log/stderr.log stay).
@@ -498,6 +527,7 @@ CampaignReport Engine::run() {
         heartbeat();
         last_beat_ = now;
       }
+      if (publish_ && now - last_publish_ > std::chrono::duration<double>(o_.publish_s)) publish();
       if (now - last_takeover_ > std::chrono::seconds(10)) {
         store_.take_over_dead(me_);  // another engine on this db may have died meanwhile
         last_takeover_ = now;
@@ -553,6 +583,7 @@ CampaignReport Engine::run() {
     std::signal(SIGPIPE, old_pipe);
     throw;
   }
+  publish();  // the children have checkpointed and exited: publish what they left
   sigprocmask(SIG_SETMASK, &old, nullptr);
   std::signal(SIGPIPE, old_pipe);
   if (tty_) std::fputs("\r\033[K", stderr);
@@ -572,8 +603,71 @@ CampaignReport Engine::run() {
 
 }  // namespace
 
+namespace {
+
+// One array task: the shard's runs in a node-local db, published to the campaign directory.
+CampaignReport run_shard(const CampaignOptions& o, const Study& full) {
+  const ShardSpec shard = parse_shard_spec(o.shard);
+  const std::string db_path = o.db_path.empty() ? default_db_path(full) : o.db_path;
+  const std::string cdir = campaign_dir(db_path);
+  const fs::path manifest = fs::path(cdir) / "manifest.json";
+  if (fs::exists(manifest)) {
+    auto m = nlohmann::json::parse(read_text_file(manifest.string()), nullptr, false);
+    if (!m.is_object()) throw InputError(manifest.string() + ": not a readable manifest");
+    if (m.value("shards", 0) != shard.count)
+      throw InputError(fmt::format("--shard {}: {} was submitted with {} shards", o.shard,
+                                   manifest.string(), m.value("shards", 0)));
+    if (m.value("study_sha256", std::string()) != full.file_sha256)
+      throw InputError(fmt::format("{}: the study file {} changed since it was submitted (sha256 "
+                                   "{}, now {}): its run ids would differ",
+                                   manifest.string(), o.study_path,
+                                   short_id(m.value("study_sha256", std::string())),
+                                   short_id(full.file_sha256)));
+  }
+  const Study study = shard_study(full, assign_shards(full, shard.count), shard.index);
+  const ShardPaths paths = shard_paths(cdir, o.scratch, full.name, shard);
+  check_published_shard(paths, shard, full.file_sha256);  // a damaged copy stops us here
+  fs::create_directories(paths.local_dir);
+  // One engine per shard on this node (SLURM runs one task per shard at a time).
+  int lock = ::open((paths.local_dir / "lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock < 0 || flock(lock, LOCK_EX | LOCK_NB) != 0)
+    throw InputError(fmt::format("--shard {}: another engine runs this shard here ({} is locked)",
+                                 o.shard, (paths.local_dir / "lock").string()));
+  struct Unlock { int fd; ~Unlock() { ::close(fd); } } unlock{lock};
+  const std::string restored = restore_shard(paths, shard, full.file_sha256);
+  if (!o.quiet)
+    std::fprintf(stderr, "[%s] shard %s: %zu of %zu runs; %s\n", full.name.c_str(),
+                 o.shard.c_str(), study.runs.size(), full.runs.size(), restored.c_str());
+
+  Store store(Db::open(paths.local_db.string(), OpenMode::read_write));
+  store.set_meta("workdir", paths.local_work.filename().string());
+  store.set_meta("shard", shard.label());
+  store.set_meta("shard_study_sha256", full.file_sha256);
+  fs::create_directories(paths.local_work / "runs");
+  fs::create_directories(paths.local_work / "packings");
+  store.register_study(study);
+  if (o.retry_failed)
+    store.db().write([&] {
+      store.db().prepare("UPDATE task SET status = 'queued', failures = 0 WHERE status = 'failed'").run();
+    });
+  // The shard is ours alone: whatever is 'running' in it was left by an earlier task.
+  int taken = store.interrupt_running("the array task that ran it ended; resumed from its checkpoint");
+  if (taken > 0 && !o.quiet)
+    std::fprintf(stderr, "[%s] shard %s: %d runs left running by an earlier task continue\n",
+                 full.name.c_str(), o.shard.c_str(), taken);
+  Engine engine(o, study, store, paths.local_db.string(), paths.local_work.string());
+  engine.on_publish([&] { publish_shard(store, paths); });
+  auto rep = engine.run();
+  rep.db_path = paths.local_db.string();
+  rep.workdir = paths.local_work.string();
+  return rep;
+}
+
+}  // namespace
+
 CampaignReport run_campaign(const CampaignOptions& o) {
   Study study = load_study(o.study_path);  // throws before anything is created
+  if (!o.shard.empty()) return run_shard(o, study);
   std::string db_path = o.db_path.empty() ? default_db_path(study) : o.db_path;
 
   // Create the db's directory only now, and remove what we created if opening fails.

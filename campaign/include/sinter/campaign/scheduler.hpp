@@ -23,6 +23,11 @@ struct CampaignOptions {
   bool retry_failed = false;  // re-queue failed runs of the study (attempt counters reset)
   std::string sinter_binary;  // the executable children run; empty: this one (/proc/self/exe)
   bool quiet = false;
+  // Shard mode (docs/slurm.md): "i/n" runs only shard i's runs, in a shard db under `scratch`
+  // (empty: $TMPDIR, else /tmp), published to <db>.campaign/shards after each finished run,
+  // every publish_s seconds and when it stops; it starts from the published copy if newer.
+  std::string shard, scratch;
+  double publish_s = 300;
 };
 
 struct CampaignReport {
