@@ -31,3 +31,10 @@ find_package(Python3 COMPONENTS Interpreter REQUIRED)
 add_test(NAME surfaces.coarse_psi60
          COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/surfaces/test_surfaces.py)
 set_tests_properties(surfaces.coarse_psi60 PROPERTIES TIMEOUT 300)
+
+# A real one-node SLURM cluster (munged, slurmctld, slurmd on localhost) running a sharded
+# campaign (docs/slurm.md); exit 77 (no root, or slurm-wlm/munge missing) shows as skipped.
+add_test(NAME slurm.one_node_cluster
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/one-node-cluster.sh $<TARGET_FILE:sinter>)
+set_tests_properties(slurm.one_node_cluster PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS slurm
+                     ENVIRONMENT "OMP_WAIT_POLICY=passive")
