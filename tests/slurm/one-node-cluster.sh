@@ -132,6 +132,9 @@ done
 state="$(squeue -h -j "${array}_0" -o %T 2>/dev/null || true)"
 [ "$state" = RUNNING ] || fail "shard 0 finished before it could be requeued (state '$state'); make its runs longer"
 done_at_requeue="$d"
+# Status from the published shards and squeue alone.
+st="$("$sinter" campaign status --db "$db")"
+echo "$st" | grep -q "shard 0: done [1-9].*slurm RUNNING" || fail "campaign status: $st"
 scontrol requeue "${array}_0"
 for _ in $(seq 100); do
   s="$(squeue -h -j "${array}_0" -o %T 2>/dev/null || true)"
