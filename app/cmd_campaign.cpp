@@ -154,8 +154,11 @@ void register_campaign(CLI::App& app) {
     c->add_option("--scratch", o->scratch, "Node-local directory of the shard db (default $TMPDIR, else /tmp)");
     c->add_option("--publish-s", o->publish_s, "Shard: publish at least this often, s")->check(CLI::PositiveNumber);
     c->callback([o] {
-      if (o->shard.empty() && (!o->scratch.empty()))
+      if (o->shard.empty() && !o->scratch.empty())
         throw InputError("campaign run: --scratch is for --shard I/N only");
+      if (!o->shard.empty() && !o->workdir.empty())
+        throw InputError("campaign run: --workdir does not go with --shard (the shard's work "
+                         "directory is beside its db on --scratch)");
       auto rep = run_campaign(*o);
       if (rep.exit_code() != 0) throw CLI::RuntimeError(rep.exit_code());
     });

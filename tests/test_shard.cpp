@@ -260,6 +260,9 @@ TEST(Shard, BadShardsAndSpecsChangeNothing) {
     EXPECT_NE(bad.exit_code, 0);
     EXPECT_NE(bad.err.find(std::string("--shard ") + spec), std::string::npos) << bad.err;
   }
+  auto wd = run_sinter({"campaign", "run", study, "--db", db, "--shard", "0/1", "--workdir", t.file("w")}, t.path);
+  EXPECT_NE(wd.exit_code, 0);
+  EXPECT_NE(wd.err.find("--workdir does not go with --shard"), std::string::npos) << wd.err;
   EXPECT_EQ(listing(t.path), before);
   // A damaged published copy stops the shard before anything is written.
   fs::create_directories(t.path / "b.campaign" / "shards");
@@ -399,4 +402,44 @@ TEST(Shard, SubmitDryRunWritesScriptsAndRefusesAnotherShardCount) {
   EXPECT_NE(shard.err.find("submitted with 5 shards"), std::string::npos) << shard.err;
   EXPECT_NE(run_sinter({"campaign", "submit", t.file("bad.json"), "--slurm", "--shards", "2", "--dry-run"}, t.path).exit_code, 0);
   EXPECT_EQ(listing(t.path), before);
+}
+
+// --allow-missing merges the shards that exist and names the others (exit 3); status reads the
+// published shards and squeue (a stand-in squeue here: the real one is in tests/slurm/).
+TEST(Shard, AllowMissingMergesWhatExistsAndStatusReadsSqueue) {
+  TempDir t("status");
+  const std::string study = t.file("st.json"), db = t.file("st.db"), scratch = t.file("scratch");
+  write_text(study, tiny_study_json("st", 1, 0.62, 0.004));
+  fs::create_directories(scratch);
+  auto sub = run_sinter({"campaign", "submit", study, "--slurm", "--shards", "2", "--db", db, "--dry-run"}, t.path);
+  ASSERT_EQ(sub.exit_code, 0) << sub.err;
+  auto r = run_sinter(shard_args(study, db, "1/2", scratch), t.path);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string manifest = (t.path / "st.campaign" / "manifest.json").string();
+  auto strict = run_sinter({"campaign", "merge", "--db", db, "--manifest", manifest}, t.path);
+  EXPECT_NE(strict.exit_code, 0);
+  EXPECT_NE(strict.err.find("shard-000-of-002.db"), std::string::npos) << strict.err;
+  EXPECT_FALSE(fs::exists(db));
+  auto partial = run_sinter({"campaign", "merge", "--db", db, "--manifest", manifest, "--allow-missing"}, t.path);
+  EXPECT_EQ(partial.exit_code, 3) << partial.err;
+  EXPECT_NE(partial.out.find("missing: " + (t.path / "st.campaign" / "shards" / "shard-000-of-002.db").string()),
+            std::string::npos) << partial.out;
+  {
+    Db d = Db::open(db, OpenMode::read_only);
+    EXPECT_EQ(scalar(d, "SELECT count(*) FROM runs WHERE status = 'done'"), 2);
+  }
+  // A stand-in squeue: the array's task 0 running, the merge job pending, another job.
+  const fs::path bin = t.path / "bin";
+  fs::create_directories(bin);
+  write_text((bin / "squeue").string(), "#!/bin/sh\nprintf '77_0|RUNNING\\n78|PENDING\\n9_0|RUNNING\\n'\n");
+  fs::permissions(bin / "squeue", fs::perms::owner_all);
+  write_text((t.path / "st.campaign" / "jobs.json").string(), R"({"array_job_id": "77", "merge_job_id": "78"})");
+  setenv("PATH", (bin.string() + ":" + std::getenv("PATH")).c_str(), 1);
+  auto st = run_sinter({"campaign", "status", "--db", db}, t.path);
+  ASSERT_EQ(st.exit_code, 0) << st.err;
+  EXPECT_NE(st.out.find("shard 0: 2 runs, not published yet  slurm RUNNING"), std::string::npos) << st.out;
+  EXPECT_NE(st.out.find("shard 1: done 2/2"), std::string::npos) << st.out;
+  EXPECT_NE(st.out.find("slurm: not in queue"), std::string::npos) << st.out;
+  EXPECT_NE(st.out.find("all shards: done 2/4"), std::string::npos) << st.out;
+  EXPECT_NE(st.out.find("merge job PENDING"), std::string::npos) << st.out;
 }

@@ -42,6 +42,7 @@ Study tiny_study(const std::string& name, const std::vector<std::string>& axes, 
     for (std::size_t a = 0; a < axes.size(); ++a) r.axes[axes[a]] = k * 10 + static_cast<int>(a);
     r.params = {{"k", k}, {"study", name}};
     r.id = sha256_hex(name + std::to_string(k));
+    r.ordinal = k;
     r.packing = p;
     s.runs.push_back(r);
   }
