@@ -1025,25 +1025,48 @@ Store::MergeReport Store::merge_shard(const std::string& shard_path, const std::
                   "child_pid = NULL WHERE id = ? AND status = 'running'")
           .bind(1, id).run();
     };
-    auto tasks = db_.prepare(
-        "SELECT s.id, s.kind, s.status, s.attempts, coalesce(s.heartbeat_at, ''), "
-        "coalesce(s.finished_at, ''), m.status, m.attempts, coalesce(m.heartbeat_at, ''), "
-        "coalesce(m.finished_at, ''), s.artifact FROM s.task s LEFT JOIN main.task m USING (id) "
-        "ORDER BY s.kind, s.id");
-    while (tasks.step()) {
-      const std::string id = tasks.text(0), in_status = tasks.text(2);
-      const bool packing = tasks.text(1) == "packing", present = !tasks.is_null(6);
-      const std::string ex_status = present ? tasks.text(6) : "";
+    // Both copies of every task of the shard, read before anything changes.
+    struct Pair {
+      std::string id, kind, status[2], heartbeat[2], finished[2];  // [0] incoming, [1] here
+      std::int64_t attempts[2] = {0, 0};
+      bool present = false;
+      std::optional<std::string> artifact;
+    };
+    std::vector<Pair> pairs;
+    {
+      auto st = db_.prepare(
+          "SELECT s.id, s.kind, s.status, s.attempts, coalesce(s.heartbeat_at, ''), "
+          "coalesce(s.finished_at, ''), m.status, m.attempts, coalesce(m.heartbeat_at, ''), "
+          "coalesce(m.finished_at, ''), s.artifact FROM s.task s LEFT JOIN main.task m USING (id) "
+          "ORDER BY s.kind, s.id");
+      while (st.step()) {
+        Pair p;
+        p.id = st.text(0);
+        p.kind = st.text(1);
+        p.present = !st.is_null(6);
+        for (int k = 0; k < 2; ++k) {
+          p.status[k] = st.text(2 + 4 * k);
+          p.attempts[k] = st.int64(3 + 4 * k);
+          p.heartbeat[k] = st.text(4 + 4 * k);
+          p.finished[k] = st.text(5 + 4 * k);
+        }
+        if (!st.is_null(10)) p.artifact = st.text(10);
+        pairs.push_back(std::move(p));
+      }
+    }
+    for (const auto& p : pairs) {
+      const std::string& id = p.id;
+      const bool packing = p.kind == "packing";
+      const bool in_done = p.status[0] == "done";
       bool copy = false, replace = false;
-      if (!present) {
+      if (!p.present) {
         copy = true;
-      } else if (ex_status == "done") {
+      } else if (p.status[1] == "done") {
         // Two done copies of one result: the earlier finished one is kept, in any merge order.
-        const bool earlier = in_status == "done" && tasks.text(5) < tasks.text(9);
+        const bool earlier = in_done && p.finished[0] < p.finished[1];
         if (packing) {
           replace = earlier;
-        } else if (in_status == "done" &&
-                   result_sha256(db_, "main", id) != result_sha256(db_, "s", id)) {
+        } else if (in_done && result_sha256(db_, "main", id) != result_sha256(db_, "s", id)) {
           auto sum = db_.prepare("SELECT * FROM s.run_summary WHERE run_id = ?");
           sum.bind(1, id);
           nlohmann::json summary = sum.step() ? row_json(sum) : nlohmann::json();
@@ -1057,7 +1080,7 @@ Store::MergeReport Store::merge_shard(const std::string& shard_path, const std::
               .bind(6, summary.dump()).bind(7, prov.dump()).run();
           ++rep.conflicts;
           rep.conflict_runs.push_back(id);
-        } else if (in_status == "done") {
+        } else if (in_done) {
           replace = earlier;
           if (!replace) ++rep.runs_unchanged;
         } else {
@@ -1065,19 +1088,19 @@ Store::MergeReport Store::merge_shard(const std::string& shard_path, const std::
         }
       } else {
         // Neither done, or the incoming one done: the further one wins, ties keep what is here.
-        auto key = [&](int c) {
-          const std::string st = tasks.text(c) == "running" ? "interrupted" : tasks.text(c);
-          return std::make_tuple(rank(st), tasks.int64(c + 1), tasks.text(c + 2), tasks.text(c + 3));
+        auto key = [&](int k) {
+          const std::string st = p.status[k] == "running" ? "interrupted" : p.status[k];
+          return std::make_tuple(rank(st), p.attempts[k], p.heartbeat[k], p.finished[k]);
         };
-        replace = key(2) > key(6);
+        replace = key(0) > key(1);
         if (!replace && !packing) ++rep.runs_unchanged;
       }
       if (copy || replace) {
         copy_task(id, replace);
         if (packing) {
-          if (!tasks.is_null(10))
+          if (p.artifact)
             db_.prepare("UPDATE main.task SET artifact = ? WHERE id = ?")
-                .bind(1, relative_or_absolute(my_dir, shard_dir / tasks.text(10)))
+                .bind(1, relative_or_absolute(my_dir, shard_dir / *p.artifact))
                 .bind(2, id).run();
           ++(replace ? rep.packings_replaced : rep.packings_added);
         } else {
