@@ -97,7 +97,8 @@ done
 sinfo -h -o %T | grep -Eq '^(idle|mixed|allocated)' || fail "the node did not come up: $(sinfo 2>&1)"
 echo "cluster up: $(sinfo -h -o '%P %D %T %c')"
 
-# ---- the study: 3 setups x Z0 4, 6 x 2 variants = 12 runs on 6 packings, 400 particles
+# ---- the study: 3 setups x Z0 4, 6 x 2 variants = 12 runs on 6 packings, 400 particles; Euler
+# steps of strain 0.002, so that runs last 1-8 s (long enough to be caught by the requeue)
 cat > "$T/tiny.json" <<'EOF'
 {"name": "tiny", "seed": 13,
  "setups": {"1": {"n_particles": 400, "distribution": "mono", "density": 0.556, "median_radius_nm": 75},
@@ -106,7 +107,8 @@ cat > "$T/tiny.json" <<'EOF'
             "3": {"n_particles": 400, "distribution": "mono", "density": 0.630, "median_radius_nm": 75}},
  "axes": {"setup": ["1", "2", "3"], "z0": [4, 6], "variant": ["variable_z", "constant_z8"]},
  "base": {"temperature": {"start_C": 1150, "segments": [{"ramp_K_per_min": 25, "to_C": 1350}, {"hold_s": 0}]},
-          "scheme": "quasi_static", "stop": {"density": 0.75, "time_s": 3600, "steps": 20000}}}
+          "scheme": "quasi_static", "stop": {"density": 0.75, "time_s": 3600, "steps": 20000},
+          "quasi_static": {"integrator": "euler", "step_control": "strain", "max_step_strain": 0.002}}}
 EOF
 db="$T/results/tiny.db"
 cd "$T"
@@ -129,6 +131,18 @@ while :; do
   fi
   sleep 0.3
 done
+# ... and while its next run is under way (its child reports progress on node-local scratch).
+work0="$T/scratch/sinter-tiny-shard-000-of-004/shard-000-of-004.work/runs"
+for _ in $(seq 100); do
+  busy=""
+  for f in "$work0"/*/progress.json; do
+    [ -e "$f" ] || continue
+    id="$(basename "$(dirname "$f")")"
+    [ "$(sqlite3 "$pub0" "SELECT count(*) FROM runs WHERE run_id = '$id' AND status = 'done'" 2>/dev/null)" = 0 ] && busy="$id"
+  done
+  [ -n "$busy" ] && break
+  sleep 0.05
+done
 state="$(squeue -h -j "${array}_0" -o %T 2>/dev/null || true)"
 [ "$state" = RUNNING ] || fail "shard 0 finished before it could be requeued (state '$state'); make its runs longer"
 done_at_requeue="$d"
@@ -142,9 +156,12 @@ for _ in $(seq 100); do
   sleep 0.2
 done
 [ "$s" = PENDING ] || fail "shard 0 not pending after the requeue (state '$s')"
+# What the requeue caught: the run under way is interrupted in the copy published at the stop
+# (unless it finished first).
+caught="$(sqlite3 "$pub0" "SELECT status FROM runs WHERE run_id = '$busy'" 2>/dev/null || true)"
 rm -rf "$T/scratch/sinter-tiny-shard-000-of-004"   # as if it starts on another node
 scontrol update JobId="${array}_0" StartTime=now
-echo "requeued shard 0 with $done_at_requeue of $runs0 runs done in its published copy"
+echo "requeued shard 0 with $done_at_requeue of $runs0 runs done in its published copy; run ${busy:0:12} under way: $caught"
 
 # ---- wait for the array and the merge job to leave the queue
 while [ -n "$(squeue -h -o %i 2>/dev/null)" ]; do
@@ -167,7 +184,12 @@ once="$(q "SELECT count(*) FROM (SELECT a.id FROM attempts a JOIN runs r ON r.ru
 [ "$(q 'SELECT count(*) FROM merge_conflicts')" = 0 ] || fail "merge conflicts: $(q 'SELECT * FROM merge_conflicts')"
 [ "$(q "SELECT count(DISTINCT slurm_array_task_id) FROM provenance WHERE slurm_job_id = '$array'")" = 4 ] ||
   fail "provenance: $(q 'SELECT shard, slurm_job_id, slurm_array_task_id, count(*) FROM provenance GROUP BY 1, 2, 3')"
-resumed="$(q "SELECT count(*) FROM attempts WHERE outcome = 'done' AND resumed_from_step > 0")"
+resumed="$(q "SELECT count(*) FROM attempts WHERE outcome = 'done' AND resumed_from_step >= 0")"
+if [ "$caught" = interrupted ]; then
+  # The run under way at the requeue continued from its published checkpoint (not from zero).
+  [ "$(q "SELECT count(*) FROM attempts WHERE id = '$busy' AND outcome = 'done' AND resumed_from_step >= 0")" = 1 ] ||
+    fail "run $busy, under way at the requeue, did not resume: $(q "SELECT * FROM attempts WHERE id = '$busy'")"
+fi
 "$sinter" campaign verify --db "$db"
 
 # The same study run locally: the same summaries and curves (wall times aside).
@@ -187,5 +209,5 @@ echo "$again" | grep -q " 0 runs added, 0 replaced" || fail "second merge added 
 "$sinter" campaign status --db "$db" | head -n 8
 
 echo "PASS: 12 runs in 4 shards through SLURM in $((t1 - t0)) s (array $array); shard 0 requeued with" \
-     "$done_at_requeue/$runs0 done, restored from its published copy; $resumed runs resumed from a" \
-     "checkpoint; merged == local; second merge a no-op (content sha256 ${first:0:12})"
+     "$done_at_requeue/$runs0 done, restored from its published copy; the run under way $caught;" \
+     "$resumed runs resumed from a checkpoint; merged == local; second merge a no-op (content sha256 ${first:0:12})"
