@@ -132,7 +132,7 @@ void print_shard_status(const std::string& manifest_path) {
 }  // namespace
 
 void register_campaign(CLI::App& app) {
-  auto* camp = app.add_subcommand("campaign", "Parameter studies: run, plan, status, verify, prune");
+  auto* camp = app.add_subcommand("campaign", "Parameter studies: run, plan, status, verify, prune, submit (SLURM), merge");
   camp->require_subcommand(1);
 
   // ---- campaign run

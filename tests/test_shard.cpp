@@ -401,6 +401,10 @@ TEST(Shard, SubmitDryRunWritesScriptsAndRefusesAnotherShardCount) {
   EXPECT_NE(shard.exit_code, 0);
   EXPECT_NE(shard.err.find("submitted with 5 shards"), std::string::npos) << shard.err;
   EXPECT_NE(run_sinter({"campaign", "submit", t.file("bad.json"), "--slurm", "--shards", "2", "--dry-run"}, t.path).exit_code, 0);
+  auto inject = run_sinter({"campaign", "submit", study, "--slurm", "--shards", "5", "--db", db,
+                            "--partition", "a\n#SBATCH --x", "--dry-run"}, t.path);
+  EXPECT_NE(inject.exit_code, 0);
+  EXPECT_NE(inject.err.find("--partition"), std::string::npos) << inject.err;
   EXPECT_EQ(listing(t.path), before);
 }
 

@@ -6,6 +6,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
+#include <cstring>
 #include <cstdlib>
 #include <ctime>
 #include <fstream>
@@ -267,6 +269,11 @@ SubmitPlan prepare_submit(const SubmitOptions& o) {
     throw InputError(fmt::format("--shards {}: must be 1..{}", o.shards, kMaxShards));
   if (o.max_parallel < 0) throw InputError("--max-parallel: must be positive");
   if (o.cpus_per_task < 1) throw InputError("--cpus-per-task: must be positive");
+  // They go into #SBATCH lines of the script: one token, nothing that could end the line.
+  for (const auto& [flag, v] : {std::pair<const char*, const std::string&>{"--partition", o.partition},
+                                {"--time", o.time_limit}})
+    if (!std::all_of(v.begin(), v.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || std::strchr("_-.:,+", c); }))
+      throw InputError(fmt::format("{} '{}': only letters, digits and _-.:,+ are allowed", flag, v));
   const std::string db = fs::absolute(o.db_path.empty() ? default_db_path(study) : o.db_path).lexically_normal().string();
   SubmitPlan plan;
   plan.campaign_dir = campaign_dir(db);
