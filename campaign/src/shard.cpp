@@ -399,7 +399,18 @@ std::string first_line(std::string s) {
 
 }  // namespace
 
+bool on_path(const std::string& program) {
+  const char* path = std::getenv("PATH");
+  std::istringstream dirs(path ? path : "");
+  for (std::string d; std::getline(dirs, d, ':');)
+    if (!d.empty() && ::access((fs::path(d) / program).c_str(), X_OK) == 0) return true;
+  return false;
+}
+
 SubmitResult submit_campaign(const SubmitOptions& o) {
+  if (!o.dry_run && !on_path("sbatch"))
+    throw InputError("campaign submit: sbatch is not on PATH (run it on a SLURM login node, or "
+                     "use --dry-run to write the scripts only)");
   SubmitResult r;
   r.plan = prepare_submit(o);
   if (o.dry_run) return r;
