@@ -26,6 +26,12 @@ chmod 755 "$T"
 fail() { echo "FAIL: $*"; exit 1; }
 stop_daemons() {
   local rc=$?
+  # Jobs of this private cluster still in it (a failed check): cancel them so that no
+  # slurmstepd or sinter outlives the daemons.
+  if [ -s "$T/slurmctld.pid" ] && [ -n "$(squeue -h -o %i 2>/dev/null)" ]; then
+    timeout 10 scancel $(squeue -h -o %A 2>/dev/null | sort -u) 2>/dev/null || true
+    for _ in $(seq 50); do [ -z "$(squeue -h -o %i 2>/dev/null)" ] && break; sleep 0.2; done
+  fi
   for p in slurmd slurmctld munged; do
     [ -s "$T/$p.pid" ] || continue
     pid="$(cat "$T/$p.pid")"
