@@ -302,6 +302,10 @@ TEST(Shard, TerminatedShardResumesFromWhatItPublished) {
     }
   }
   ASSERT_TRUE(ready) << slurp(t.file("err1.txt"));
+  // A second engine on the same shard and node is refused while the first one runs.
+  auto second = run_sinter(args, t.path);
+  EXPECT_NE(second.exit_code, 0);
+  EXPECT_NE(second.err.find("another engine runs this shard here"), std::string::npos) << second.err;
   std::this_thread::sleep_for(std::chrono::milliseconds(500));  // a few checkpoints of the running run
   kill(engine, SIGTERM);
   int st = wait_status(engine, 120);

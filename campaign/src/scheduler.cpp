@@ -629,10 +629,14 @@ CampaignReport run_shard(const CampaignOptions& o, const Study& full) {
   check_published_shard(paths, shard, full.file_sha256);  // a damaged copy stops us here
   fs::create_directories(paths.local_dir);
   // One engine per shard on this node (SLURM runs one task per shard at a time).
-  int lock = ::open((paths.local_dir / "lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (lock < 0 || flock(lock, LOCK_EX | LOCK_NB) != 0)
+  const std::string lock_path = (paths.local_dir / "lock").string();
+  int lock = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock < 0) throw_io_error(lock_path + ": cannot open", errno);
+  if (flock(lock, LOCK_EX | LOCK_NB) != 0) {
+    ::close(lock);
     throw InputError(fmt::format("--shard {}: another engine runs this shard here ({} is locked)",
-                                 o.shard, (paths.local_dir / "lock").string()));
+                                 o.shard, lock_path));
+  }
   struct Unlock { int fd; ~Unlock() { ::close(fd); } } unlock{lock};
   const std::string restored = restore_shard(paths, shard, full.file_sha256);
   if (!o.quiet)
