@@ -183,7 +183,7 @@ void register_campaign(CLI::App& app) {
         ->allow_extra_args(false);
     c->add_option("--sinter", o->sinter_binary, "The sinter executable the jobs run (default this one)");
     c->add_flag("--dry-run", o->dry_run, "Write the scripts and print the sbatch commands; submit nothing");
-    c->callback([o] {
+    c->callback([o, slurm] {  // owns `slurm`: CLI11 writes into it after this scope has ended
       auto r = submit_campaign(*o);
       auto cmd = [](const std::vector<std::string>& v) {
         std::string s;
