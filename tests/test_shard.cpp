@@ -110,6 +110,14 @@ TEST(Shard, AssignmentIsDeterministicBalancedAndKeepsPackingsTogether) {
     }
     EXPECT_EQ(total, s.runs.size());
   }
+  // A log-normal run costs more than a mono-sized one of the same size, explicit more than quasi-static.
+  RunSpec mono, logn, expl;
+  mono.packing.params = {{"n_particles", 100}, {"distribution", "mono"}};
+  logn.packing.params = {{"n_particles", 100}, {"distribution", "lognormal"}};
+  expl = mono;
+  expl.params = {{"scheme", "explicit"}};
+  EXPECT_GT(expected_cost(logn), 2 * expected_cost(mono));
+  EXPECT_GT(expected_cost(expl), 2 * expected_cost(mono));
   // Costs differ, so balance is not "equal run counts": 2 shards get 12 runs of equal cost.
   const auto a2 = assign_shards(s, 2);
   double l0 = 0, l1 = 0;

@@ -23,9 +23,8 @@ inline constexpr int kMaxShards = 10000;
 // Throws InputError naming the text and what is wrong.
 ShardSpec parse_shard_spec(const std::string& text);
 
-// Expected CPU cost of a run, for balancing only: particles (the work of a step) times a factor
-// for the explicit scheme (it takes more steps, README: 3-5x); steps to the stop are about the
-// same for every run of a study.
+// Expected cost of a run, for balancing only: particles (the work of a step) times a rate by
+// size distribution (log-normal ~5x mono) and a factor 3 for the explicit scheme (README: 3-5x).
 double expected_cost(const RunSpec& r);
 
 // The shard (0..count-1) of every run of `s` (same order as s.runs). Deterministic (a function
