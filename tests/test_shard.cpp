@@ -288,7 +288,10 @@ TEST(Shard, BadShardsAndSpecsChangeNothing) {
 TEST(Shard, TerminatedShardResumesFromWhatItPublished) {
   TempDir t("requeue");
   const std::string study = t.file("q.json"), db = t.file("q.db");
-  write_text(study, tiny_study_json("q", 1, 0.84, 0.0001));
+  // Slow runs (CG 1e-8) so that a running run has checkpointed well before it ends.
+  std::string q = tiny_study_json("q", 1, 0.84, 0.0001);
+  q.replace(q.find("\"max_step_strain\": 0.0001"), 25, "\"max_step_strain\": 0.0001, \"cg_tolerance\": 1e-8");
+  write_text(study, q);
   const fs::path node1 = t.path / "node1", node2 = t.path / "node2";
   fs::create_directories(node1);
   fs::create_directories(node2);
@@ -314,7 +317,17 @@ TEST(Shard, TerminatedShardResumesFromWhatItPublished) {
   auto second = run_sinter(args, t.path);
   EXPECT_NE(second.exit_code, 0);
   EXPECT_NE(second.err.find("another engine runs this shard here"), std::string::npos) << second.err;
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // a few checkpoints of the running run
+  // Stop once the running run has a checkpoint on this node (not after a fixed sleep: a fast
+  // machine may finish the run first).
+  const fs::path local_runs = node1 / "sinter-q-shard-000-of-001" / "shard-000-of-001.work" / "runs";
+  bool checkpointed = false;
+  for (int k = 0; k < 3000 && !checkpointed; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::error_code ec;
+    for (fs::directory_iterator it(local_runs, ec), end; !ec && it != end; it.increment(ec))
+      checkpointed = checkpointed || fs::exists(it->path() / "checkpoint");
+  }
+  ASSERT_TRUE(checkpointed) << slurp(t.file("err1.txt"));
   kill(engine, SIGTERM);
   int st = wait_status(engine, 120);
   ASSERT_TRUE(WIFEXITED(st));
