@@ -53,12 +53,11 @@ ShardSpec parse_shard_spec(const std::string& text) {
 double expected_cost(const RunSpec& r) {
   const auto& pp = r.packing.params;
   const double n = pp.is_object() ? pp.value("n_particles", 1.0) : 1.0;
-  const bool mono = !pp.is_object() || pp.value("distribution", std::string("mono")) == "mono";
+  const std::string distribution = pp.is_object() ? pp.value("distribution", std::string("mono")) : "mono";
   const bool explicit_scheme = r.params.is_object() && r.params.value("scheme", std::string()) == "explicit";
-  // Seconds per particle as the engine's built-in rates (Store::expected_costs): a log-normal
-  // run takes ~5x a mono-sized one. Not the store's measured rates: the assignment must follow
-  // from the study alone.
-  return n * (mono ? 2e-3 : 1e-2) * (explicit_scheme ? 3.0 : 1.0);
+  // The engine's built-in rates, not the store's measured ones: the assignment must follow from
+  // the study alone.
+  return n * builtin_seconds_per_particle(false, distribution) * (explicit_scheme ? 3.0 : 1.0);
 }
 
 std::vector<int> assign_shards(const Study& s, int count) {

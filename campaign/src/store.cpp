@@ -606,14 +606,14 @@ int Store::take_over_dead(const Owner& me) {
   });
 }
 
-namespace {
-// Seconds per particle when the store has no finished task like it (this machine, one thread:
-// the paper campaign of results/paper.db; log-normal packings relax far longer).
-double builtin_rate(bool packing, const std::string& distribution) {
+double builtin_seconds_per_particle(bool packing, const std::string& distribution) {
+  // This machine, one thread, the paper campaign of results/paper.db (model version 2): a
+  // log-normal run takes ~5x a mono-sized one, a log-normal packing ~10x.
   const bool mono = distribution == "mono";
   return packing ? (mono ? 1e-3 : 1e-2) : (mono ? 2e-3 : 1e-2);
 }
 
+namespace {
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
@@ -658,7 +658,7 @@ std::vector<Store::Expected> Store::expected_costs(const std::string& study) {
     const auto near = rate_of.find(kd);
     const double rate = exact != rate_of.end() ? exact->second
                         : near != rate_of.end() ? near->second
-                                                : builtin_rate(x.kind == TaskKind::packing, st.text(4));
+                                                : builtin_seconds_per_particle(x.kind == TaskKind::packing, st.text(4));
     x.seconds = rate * st.real(6);
     x.running_s = st.real(7);
     x.packing_status = st.text(8);

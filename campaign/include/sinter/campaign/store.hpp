@@ -294,6 +294,8 @@ class Store {
 
 std::string status_text(const StatusCounts& c);
 std::string fmt_duration(double seconds);  // 42s, 3m05s, 1h12m
+// Expected wall seconds per particle of a task when no finished task is like it.
+double builtin_seconds_per_particle(bool packing, const std::string& distribution);
 
 // Copies the database `from` (any journal mode, read only) into a new file `to` with SQLite's
 // backup API.
