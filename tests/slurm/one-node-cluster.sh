@@ -104,7 +104,8 @@ sinfo -h -o %T | grep -Eq '^(idle|mixed|allocated)' || fail "the node did not co
 echo "cluster up: $(sinfo -h -o '%P %D %T %c')"
 
 # ---- the study: 3 setups x Z0 4, 6 x 2 variants = 12 runs on 6 packings, 400 particles; Euler
-# steps of strain 0.002, so that runs last 1-8 s (long enough to be caught by the requeue)
+# steps of strain 0.002 and CG tolerance 1e-6 (pinned: the default's 1e-3 makes the runs too short
+# to be caught), so that runs last 1-8 s (long enough to be caught by the requeue)
 cat > "$T/tiny.json" <<'EOF'
 {"name": "tiny", "seed": 13,
  "setups": {"1": {"n_particles": 400, "distribution": "mono", "density": 0.556, "median_radius_nm": 75},
@@ -114,7 +115,8 @@ cat > "$T/tiny.json" <<'EOF'
  "axes": {"setup": ["1", "2", "3"], "z0": [4, 6], "variant": ["variable_z", "constant_z8"]},
  "base": {"temperature": {"start_C": 1150, "segments": [{"ramp_K_per_min": 25, "to_C": 1350}, {"hold_s": 0}]},
           "scheme": "quasi_static", "stop": {"density": 0.75, "time_s": 3600, "steps": 20000},
-          "quasi_static": {"integrator": "euler", "step_control": "strain", "max_step_strain": 0.002}}}
+          "quasi_static": {"integrator": "euler", "step_control": "strain", "max_step_strain": 0.002,
+                           "cg_tolerance": 1e-6}}}
 EOF
 db="$T/results/tiny.db"
 cd "$T"
