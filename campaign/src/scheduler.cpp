@@ -172,7 +172,7 @@ class Engine {
   std::function<void()> publish_;
   clock_type::time_point last_publish_ = clock_type::now();
   void publish();
-  int launched_ = 0, finished_runs_ = 0;
+  int launched_ = 0;
   clock_type::time_point t0_ = clock_type::now();
   clock_type::time_point last_draw_{}, last_beat_{}, last_takeover_{};
   std::string last_line_;
@@ -215,8 +215,6 @@ void Engine::draw_progress(bool force) {
   if (!tty_ && force) return;
   last_draw_ = now;
   auto c = store_.counts(study_.name);
-  double elapsed = std::chrono::duration<double>(now - t0_).count();
-  (void)elapsed;
   const auto eta_s = store_.eta_s(study_.name, jobs_);
   const std::string eta = eta_s ? fmt_duration(*eta_s) : "?";
   std::string densities;
@@ -470,7 +468,6 @@ void Engine::finish(Child& c, int status, const rusage& ru) {
   }
   if (is_run && (o.status == "done" || o.status == "failed")) publish();
   if (is_run && result) {
-    ++finished_runs_;
     // Recorded: the checkpoint and result are no longer needed (starts.log/stderr.log stay).
     std::error_code ec;
     fs::remove(c.dir + "/checkpoint", ec);

@@ -668,15 +668,12 @@ std::vector<Store::Expected> Store::expected_costs(const std::string& study) {
 }
 
 std::optional<double> Store::eta_s(const std::string& study, int slots) {
-  {
-    const std::vector<Expected> left = expected_costs(study);
-    if (left.empty()) return std::nullopt;
-    // The rates come from finished tasks (this study's first among them) once there are any; a
-    // running task has left what its expectation has not used up (a tenth at least).
-    double work = 0;
-    for (const Expected& x : left) work += std::max(x.seconds - x.running_s, 0.1 * x.seconds);
-    return work / std::max(1, slots);
-  }
+  const std::vector<Expected> left = expected_costs(study);
+  if (left.empty()) return std::nullopt;
+  // A running task has left what its expectation has not used up (a tenth at least).
+  double work = 0;
+  for (const Expected& x : left) work += std::max(x.seconds - x.running_s, 0.1 * x.seconds);
+  return work / std::max(1, slots);
 }
 
 std::optional<double> Store::progress_density(const std::string& run_id) {
