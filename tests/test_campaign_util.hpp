@@ -26,7 +26,8 @@ namespace fs = std::filesystem;
 using TempDir = sinter::test::TempDir;
 
 // A small study: 150 particles, stops at density `stop_density`; `runs` = 4 * replicates. Small
-// Euler steps (not the defaults) so that a run lasts long enough for the tests to interrupt it.
+// Euler steps and CG tolerance 1e-6 (not the defaults) so that a run lasts long enough for the
+// tests to interrupt it.
 inline std::string tiny_study_json(const std::string& name, int replicates = 1,
                                    double stop_density = 0.80, double step_strain = 0.001) {
   std::ostringstream s;
@@ -37,7 +38,8 @@ inline std::string tiny_study_json(const std::string& name, int replicates = 1,
   "base": {
     "temperature": {"start_C": 1150, "segments": [{"ramp_K_per_min": 25, "to_C": 1350}, {"hold_s": 0}]},
     "scheme": "quasi_static",
-    "quasi_static": {"integrator": "euler", "step_control": "strain", "max_step_strain": )" << step_strain << R"(},
+    "quasi_static": {"integrator": "euler", "step_control": "strain", "max_step_strain": )" << step_strain << R"(,
+                     "cg_tolerance": 1e-6},
     "stop": {"density": )" << stop_density << R"(, "time_s": 3600, "steps": 5000}}})";
   return s.str();
 }

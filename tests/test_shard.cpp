@@ -290,7 +290,7 @@ TEST(Shard, TerminatedShardResumesFromWhatItPublished) {
   const std::string study = t.file("q.json"), db = t.file("q.db");
   // Slow runs (CG 1e-8) so that a running run has checkpointed well before it ends.
   std::string q = tiny_study_json("q", 1, 0.84, 0.0001);
-  q.replace(q.find("\"max_step_strain\": 0.0001"), 25, "\"max_step_strain\": 0.0001, \"cg_tolerance\": 1e-8");
+  q.replace(q.find("\"cg_tolerance\": 1e-6"), 20, "\"cg_tolerance\": 1e-8");
   write_text(study, q);
   const fs::path node1 = t.path / "node1", node2 = t.path / "node2";
   fs::create_directories(node1);
