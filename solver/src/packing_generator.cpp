@@ -68,6 +68,7 @@ struct System {
 };
 
 constexpr int kBlock = 1024;  // fixed summation blocks: sums independent of the thread count
+constexpr int kSub = 2;       // neighbour-list cells per cutoff length
 
 // f.v, v.v, f.f in one pass, over fixed blocks (sums independent of the thread count).
 struct Sums3 {
@@ -122,7 +123,10 @@ struct NeighborList {
     xref = s.x;
     const double rmax = s.rmax();
     const double cut = factor * 2 * rmax + reach + skin;
-    const int nc = std::max(1, static_cast<int>(std::floor(L / cut)));
+    // Cells of at least cut / kSub a side, searched kSub cells out, skipping the cells farther
+    // from the particle than its own largest cutoff: with a broad size distribution or the
+    // extended reach most of the 27 cells of side cut lie out of range.
+    const int nc = std::max(1, static_cast<int>(std::floor(kSub * L / cut)));
     const double h = L / nc;
     const int ncell = nc * nc * nc;
     auto cell_coord = [&](double x) { return std::min(nc - 1, static_cast<int>(x / h)); };
@@ -136,9 +140,10 @@ struct NeighborList {
       std::vector<int> fill(cell_start.begin(), cell_start.end() - 1);
       for (int i = 0; i < s.n; ++i) cell_part[fill[cell_of[i]]++] = i;
     }
-    // With three or more cells a side the 27 neighbour cells are distinct and the periodic image
-    // follows from the wrap of the cell index; with fewer, each distinct cell once, nearest image.
-    const bool by_cell = nc >= 3;
+    // With 2 kSub + 1 or more cells a side the searched cells are distinct and the periodic
+    // image follows from the wrap of the cell index; with fewer, each distinct cell once,
+    // nearest image.
+    const bool by_cell = nc >= 2 * kSub + 1;
     const int nt = std::max(1, std::min(threads, s.n));
     std::vector<std::vector<int>> tn(nt);
     std::vector<std::vector<std::int8_t>> ts(nt);
@@ -153,24 +158,36 @@ struct NeighborList {
       const int i1 = static_cast<int>(static_cast<long>(s.n) * (t + 1) / nt);
       auto& vn = tn[t];
       auto& vs = ts[t];
+      std::vector<int> seen;
       for (int i = i0; i < i1; ++i) {
         const double xi = s.x[3 * i], yi = s.x[3 * i + 1], zi = s.x[3 * i + 2], ri = s.r[i];
+        const double ci = factor * (ri + rmax) + reach + skin;  // i's largest cutoff
+        const double ci2 = ci * ci;
         const int c = cell_of[i];
         const int cz = c % nc, cy = (c / nc) % nc, cx = c / (nc * nc);
-        int seen[27], nseen = 0;
+        // distance from i to the cells k to the side along each axis (0 for its own)
+        auto gap = [&](int k, double xloc) {
+          return k > 0 ? (k - 1) * h + (h - xloc) : (k < 0 ? (-k - 1) * h + xloc : 0.0);
+        };
+        const double lx = xi - cx * h, ly = yi - cy * h, lz = zi - cz * h;
+        seen.clear();
         const std::size_t before = vn.size();
-        for (int dx = -1; dx <= 1; ++dx)
-          for (int dy = -1; dy <= 1; ++dy)
-            for (int dz = -1; dz <= 1; ++dz) {
+        for (int dx = -kSub; dx <= kSub; ++dx) {
+          const double gx = gap(dx, lx);
+          if (gx * gx >= ci2) continue;
+          for (int dy = -kSub; dy <= kSub; ++dy) {
+            const double gy = gap(dy, ly);
+            if (gx * gx + gy * gy >= ci2) continue;
+            for (int dz = -kSub; dz <= kSub; ++dz) {
+              const double gz = gap(dz, lz);
+              if (gx * gx + gy * gy + gz * gz >= ci2) continue;
               const int ax = cx + dx, ay = cy + dy, az = cz + dz;
               const int wx = ax < 0 ? 1 : (ax >= nc ? -1 : 0), wy = ay < 0 ? 1 : (ay >= nc ? -1 : 0),
                         wz = az < 0 ? 1 : (az >= nc ? -1 : 0);
               const int cc = ((ax + wx * nc) * nc + (ay + wy * nc)) * nc + (az + wz * nc);
               if (!by_cell) {
-                bool dup = false;
-                for (int q = 0; q < nseen; ++q) dup |= seen[q] == cc;
-                if (dup) continue;
-                seen[nseen++] = cc;
+                if (std::find(seen.begin(), seen.end(), cc) != seen.end()) continue;
+                seen.push_back(cc);
               }
               for (int b = cell_start[cc]; b < cell_start[cc + 1]; ++b) {
                 const int j = cell_part[b];
@@ -186,6 +203,8 @@ struct NeighborList {
                 for (int k = 0; k < 3; ++k) vs.push_back(static_cast<std::int8_t>(sh[k]));
               }
             }
+          }
+        }
         count[i] = static_cast<int>(vn.size() - before);
       }
     }
@@ -337,7 +356,13 @@ double list_factor(const KernelParams& kp) {
 }
 
 constexpr double kSkin = 0.3;
-constexpr double kInflationForceTol = 1e-5;  // step 2b: rms force at which the inflation counts as relaxed
+// Step 2b: rms force at which the inflation counts as relaxed, on the path and at its end. The
+// end state matters only through the gaps it leaves, and step 3 sets Z afterwards: 1e-5 took
+// 4-8x the iterations of 1e-4 (often hitting the budget) for the same Z histograms.
+constexpr double kInflationPathForceTol = 1e-3;
+constexpr double kInflationForceTol = 1e-4;
+constexpr double kInflationTightForceTol = 1e-5;  // when the loose end leaves Z too high
+constexpr double kInflationIncrement = 0.01;  // largest radius-scale increment of step 2b
 
 struct RelaxResult {
   bool converged = false;
@@ -621,6 +646,7 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   double scale = 0.5, g = 0.02;
   long grow_iters = 0;
   System saved = s;
+  double jammed_at = 0;  // the increment at which the growth jammed, keeping its state for step 2b
   while (scale < scale_target) {
     const double next = std::min(scale_target, scale * (1 + g));
     grow.scale = next;
@@ -634,12 +660,16 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
       if (scale >= p.contact_eta + 0.002 && rr.iterations > 1000) break;
       continue;
     }
-    s = saved;  // jammed at this increment: retry smaller, stop when the increments are tiny
-    nl.xref.clear();
     // Jammed inside the contact band: creeping on in ever smaller increments is slow (tens of
     // thousands of iterations at 56,000 particles), Z would stay high, and the soft inflation
-    // (step 2b) takes over.
-    if (p.gap_envelope > 0 && scale < p.contact_eta) break;
+    // (step 2b) takes over. The jammed state is kept: relaxing it is the inflation's own
+    // work, with the same kernel.
+    if (p.gap_envelope > 0 && scale < p.contact_eta) {
+      jammed_at = next;
+      break;
+    }
+    s = saved;  // jammed at this increment: retry smaller, stop when the increments are tiny
+    nl.xref.clear();
     g *= 0.5;
     // Once the gaps exceed the contact band (Z = 0 after growth) growing further buys nothing.
     if (scale >= p.contact_eta + 0.002 || g < p.min_growth_increment) break;
@@ -681,7 +711,7 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   {
     double z_grown = std::numeric_limits<double>::quiet_NaN();
     if (scale >= 1) {
-      System t = s;
+      System t = saved;  // the last converged growth state
       z_grown = remove_overlaps(t);
     }
     const bool crowded = !(z_grown <= z_goal - p.gap_trigger);
@@ -689,20 +719,36 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
       const auto t_2b = Clock::now();
       const long iters_before = grow_iters;
       const double target = 1 + p.gap_envelope;
-      double sc = scale;
-      while (sc < target) {
-        sc = std::min(target, sc + 0.01);
+      double sc = jammed_at > 0 ? jammed_at : scale;
+      // Equal increments of at most kInflationIncrement up to the target.
+      const int steps = std::max(1, static_cast<int>(std::ceil((target - sc) / kInflationIncrement - 1e-9)));
+      const double inc = (target - sc) / steps;
+      for (int k = 1; k <= steps; ++k) {
+        sc = k == steps ? target : sc + inc;
         grow.scale = sc;
         // The intermediate increments are only a path: relaxed loosely; the last one tightly.
-        const double ftol = sc < target ? 10 * kInflationForceTol : kInflationForceTol;
+        const double ftol = k < steps ? kInflationPathForceTol : kInflationForceTol;
         RelaxResult rr = fire_relax(s, nl, grow, 0, 10 * p.growth_relax_budget, threads, ftol);
         grow_iters += rr.iterations;
         report(2, grow_iters, 0, rr.last.max_overlap);
       }
+      // Small samples can keep too many contacts at the loose end tolerance (400 particles:
+      // Z up to 4.0 after the removal, with Z0 = 4 to reach): then relax on, tightly.
+      const double t_removal_before = t_removal;
+      System relaxed = s;
+      double z_inflated = remove_overlaps(relaxed);
+      if (!(z_inflated <= z_goal - p.gap_trigger)) {
+        RelaxResult rr = fire_relax(s, nl, grow, 0, 10 * p.growth_relax_budget, threads, kInflationTightForceTol);
+        grow_iters += rr.iterations;
+        report(2, grow_iters, 0, rr.last.max_overlap);
+        relaxed = s;
+        z_inflated = remove_overlaps(relaxed);
+      }
+      s = std::move(relaxed);
       inflated_to = sc;
       inflation_iters = grow_iters - iters_before;
-      t_inflation = seconds_since(t_2b);
-      if (!std::isfinite(remove_overlaps(s)))
+      t_inflation = seconds_since(t_2b) - (t_removal - t_removal_before);
+      if (!std::isfinite(z_inflated))
         throw UnreachablePacking("packing: overlap removal after the soft inflation did not converge at density " +
                                      fmt_double(p.density) + " (closest Z: none, no packing made)",
                                  0);
@@ -714,6 +760,7 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
                                0);
     }
   }
+  if (inflated_to == 0 && jammed_at > 0) s = saved;  // no inflation: on from the last converged growth
   const double t2 = seconds_since(t_start);
   const double t_removal_growth = t_removal;
 
@@ -726,7 +773,11 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   long it = 0, stall_since = 0, trials = 0;
   double z_max_seen = -1;
   bool accepted = false;
-  System result;
+  System result, best;
+  // A trial outside the window but this close to Z0 is kept, and taken when no trial lands in
+  // the window: in small samples Z after removal is not monotone over the snapshots (400
+  // particles: 3.66, 3.86, 4.09, 3.90, 4.03 around Z0 = 4), so bisection can run out of them.
+  constexpr double kBestTrialWindow = 0.8;
   // Overlap removal on a copy; keeps the best trial and accepts one inside the window.
   auto trial_at = [&](const System& from) {
     System trial = from;
@@ -736,6 +787,7 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
     if (std::isfinite(zf) && std::abs(zf - z_goal) < best_dev) {
       best_dev = std::abs(zf - z_goal);
       best_z = zf;
+      if (best_dev <= kBestTrialWindow * p.z_tolerance) best = trial;
     }
     if (std::isfinite(zf) && std::abs(zf - z_goal) <= z_window) {
       result = std::move(trial);
@@ -755,6 +807,7 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   // Snapshots near the goal, so that an overshoot can be undone by bisection over them.
   struct Snap {
     double z;
+    long it;
     System sys;
   };
   std::vector<Snap> ring;
@@ -762,8 +815,9 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   const int snap_every = 10;  // and whenever Z rose by 0.02 since the last snapshot
   double snap_z = -1;
   long extended_at = -1;
-  long window_start = 0;
-  double z_at_window = -1;
+  long window_start = 0, creep_window_start = 0;
+  double z_at_window = -1, z_at_creep_window = -1;
+  constexpr long kCreepWindow = 500, kCreepHorizon = 1000;
   // The extended reach, capped so that the neighbour list still fits the periodic box.
   const double reach_cap = std::max(
       0.0, std::min(p.attraction_reach, 0.999 * (0.5 * s.L - kSkin - list_factor(att) * 2 * s.rmax())));
@@ -779,15 +833,24 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
       z_max_seen = z;
       stall_since = it;
     }
-    // Z stalls (less than 0.03 gained in a window of 3000 iterations; at 38,000 particles Z
-    // creeps on by ~0.01 per 2000 iterations near 5.9).
+    // Z creeps: at the rate of the last short window the goal is more than kCreepHorizon
+    // iterations away (12,000 particles at 0.631: Z 5.67 -> 5.95 from 1,000 to 5,000
+    // iterations; the extended pull gains the rest in ~500). That starts the extended pull.
+    bool creeping = false;
+    if (it - creep_window_start >= kCreepWindow) {
+      const double gain = z_max_seen - z_at_creep_window, need = z_goal + loss - z_max_seen;
+      creeping = need * kCreepWindow > kCreepHorizon * std::max(gain, 0.0);
+      creep_window_start = it;
+      z_at_creep_window = z_max_seen;
+    }
+    // Z stalls (less than 0.03 gained in a window of 3000 iterations): pull harder.
     bool stalled = false;
     if (it - window_start >= 3000) {
       stalled = z_max_seen < z_at_window + 0.03;
       window_start = it;
       z_at_window = z_max_seen;
     }
-    if (stalled && extended_at < 0 && (p.attraction_shell > 0 || p.attraction_reach > 0)) {
+    if ((creeping || stalled) && extended_at < 0 && (p.attraction_shell > 0 || p.attraction_reach > 0)) {
       // Dense packings, high Z0: extended attraction. The pull reaches further, and the
       // repulsion starts a little outside contact, so that squeezed contacts stay inside the
       // contact band and the overlap removal afterwards has little to undo.
@@ -804,7 +867,7 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
     if (it - stall_since > 20000) break;  // no growth of Z even at the strongest pull: saturated
     if ((it % snap_every == 0 || z >= snap_z + 0.02) && z >= z_goal - 1) {
       if (ring.size() == ring_max) ring.erase(ring.begin());
-      ring.push_back({z, s});
+      ring.push_back({z, it, s});
       snap_z = z;
     }
     if (z >= z_goal + loss) {
@@ -813,7 +876,7 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
       if (zf < z_goal) {
         loss = z - zf;
         ring.clear();  // everything so far is below the goal
-        ring.push_back({z, s});
+        ring.push_back({z, it, s});
       } else {
         // Overshoot: bisect over the snapshots (the first one is below the goal, or unknown).
         std::size_t lo = 0, hi = ring.size();
@@ -825,9 +888,12 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
             hi = mid;
         }
         if (accepted) break;
+        // Nothing below the goal to go back to (the only snapshot is the state that overshot):
+        // Z only grows from here.
+        if (ring.empty() || ring[lo].it == it) break;
         // Z jumps across the window between snapshots: resume from the last one below, slower.
-        s = ring.empty() ? s : ring[lo].sys;
-        loss = ring.empty() ? loss : std::max(0.0, ring[lo].z - z_goal) + 0.5 * z_window;
+        s = ring[lo].sys;
+        loss = std::max(0.0, ring[lo].z - z_goal) + 0.5 * z_window;
         ring.clear();
         nl.xref.clear();
         att.attraction *= 0.5;
@@ -842,6 +908,10 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
     ++it;
   }
   if (!accepted) trial_at(s);  // the Z where the attraction stopped, for the message (or a late hit)
+  if (!accepted && best.n > 0) {
+    result = std::move(best);
+    accepted = true;
+  }
   if (!accepted) {
     throw UnreachablePacking("packing: mean Z0 = " + fmt_double(z_goal) + " not reached at density " +
                                  fmt_double(p.density) + " within " + std::to_string(it) +

@@ -14,7 +14,7 @@ namespace sinter::campaign {
 
 // Part of every packing's identity; bump when the generator's output for given params changes.
 // (Belongs beside generate_packing in the solver; kept here until the solver declares one.)
-inline constexpr const char* kPackingGeneratorVersion = "3";  // 2: soft inflation, extended attraction; 3: faster force pass and list (new bits)
+inline constexpr const char* kPackingGeneratorVersion = "4";  // 2: soft inflation, extended attraction; 3: faster force pass and list (new bits); 4: looser step-2b relaxation, creep-started extended pull, culled list cells
 
 // Stage 1: a packing, identified by its own resolved generator parameters (seed included), so
 // that every run on the same sample (both model variants, say) shares one packing.
