@@ -147,11 +147,26 @@ TEST(ParamsJson, StructSizesTripWireForNewFields) {
   EXPECT_EQ(sizeof(ModelOptions), 64u);
   EXPECT_EQ(sizeof(QuasiStaticOptions), 80u);
   EXPECT_EQ(sizeof(StopCriteria), 24u);
-  EXPECT_EQ(sizeof(OutputOptions), 16u);
+  EXPECT_EQ(sizeof(OutputOptions), 32u);
   EXPECT_EQ(sizeof(TemperatureSegment), 32u);
   EXPECT_EQ(sizeof(ExplicitOptions), 64u);
-  EXPECT_EQ(sizeof(SimulationParams), 400u);
+  EXPECT_EQ(sizeof(SimulationParams), 416u);
   EXPECT_EQ(sizeof(PackingParams), 208u);
+}
+
+// The early-sampling keys appear only when it is on, so that the params (and the run ids) of
+// runs without it are those written before the option existed.
+TEST(ParamsJson, EarlySamplingKeysAreWrittenOnlyWhenOn) {
+  EXPECT_FALSE(to_json(SimulationParams{})["output"].contains("early_every_density"));
+  const json in = json::parse(R"({"output": {"early_every_density": 1e-4, "early_window_density": 0.02}})");
+  const SimulationParams p = simulation_params_from_json(in, "x");
+  EXPECT_EQ(p.output.early_every_density, 1e-4);
+  EXPECT_EQ(p.output.early_window_density, 0.02);
+  const json out = to_json(p);
+  EXPECT_EQ(out["output"]["early_every_density"], 1e-4);
+  EXPECT_EQ(out["output"]["early_window_density"], 0.02);
+  EXPECT_EQ(to_json(simulation_params_from_json(out, "x")), out);
+  EXPECT_NO_THROW(detail::validate_against_schema(out, "params.schema.json", "early"));
 }
 
 TEST(ParamsJson, ResolvedFormsPassTheShippedSchema) {

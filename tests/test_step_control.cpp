@@ -66,6 +66,39 @@ TEST(StepControl, DefaultToleranceTracksTightReferenceThroughContactEvents) {
               std::abs(t75 / t75_ref - 1));
 }
 
+// Early sampling (OutputOptions::early_every_density): inside the window a sample every 1e-4
+// in density and no step longer than that, so the start of the curve is resolved.
+TEST(StepControl, EarlySamplingResolvesTheStart) {
+  const Configuration c = loose_lognormal();
+  SimulationParams p = params(QuasiStaticOptions{}.error_tolerance);
+  p.stop.density = 0.59;
+  Simulation plain(c, p);
+  plain.run({});
+  p.output.early_every_density = 1e-4;
+  p.output.early_window_density = 0.01;
+  Simulation early(c, p);
+  early.run({});
+  ASSERT_EQ(early.summary().stop_reason, "density") << early.summary().failure_message;
+  const std::vector<Sample>& s = early.samples();
+  const double rho0 = s.front().density;
+  int in_window = 0;
+  for (std::size_t k = 1; k < s.size() && s[k].density < rho0 + 0.01; ++k) {
+    ++in_window;
+    // A sample is taken once the density rose by 1e-4, by a step of at most 1.5e-4 (longer
+    // ones are redone): two samples are at most 2.5e-4 apart.
+    EXPECT_LE(s[k].density - s[k - 1].density, 2.5e-4 * (1 + 1e-9)) << "sample " << k;
+  }
+  EXPECT_GE(in_window, 80);  // ~100 intervals of 1e-4 in a window of 0.01
+  int plain_in_window = 0;
+  for (const Sample& q : plain.samples()) plain_in_window += q.density < rho0 + 0.01;
+  EXPECT_LT(plain_in_window, in_window / 4);
+  // Shorter steps only: the curve stays within the default tolerance's accuracy (3e-4).
+  double worst = 0;
+  for (const Sample& q : plain.samples())
+    if (q.t_s <= s.back().t_s) worst = std::max(worst, std::abs(q.density - density_at(s, q.t_s)));
+  EXPECT_LE(worst, 3e-4);
+}
+
 TEST(StepControl, RejectedStepsAreRedoneAndCounted) {
   // The first trial step is the displacement estimate at max_step_strain 8e-3; at tolerance 1e-6
   // it is far too large and must be redone smaller.

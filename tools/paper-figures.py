@@ -15,6 +15,8 @@ with gnuplot (pngcairo). Writes into OUTDIR:
   fig4b_z_density_setups34.png  the same, setups 3 and 4
   figures.csv                   the numbers behind Figures 1b and 3 (one row per run)
 A figure whose runs are missing from the database is skipped with a message, not faked.
+With replicates (packing seeds) every seed is drawn (Figures 3 and 4: seed 0 thick and in the
+key, the others thin in the same style) and Figure 1c averages the histograms over the seeds.
 """
 import argparse
 import csv
@@ -52,15 +54,17 @@ def load_runs(db, study):
         if need not in cols:
             die(f"the runs view has no '{need}' axis; this script draws the paper's study")
     where, args = ("WHERE r.study = ?", [study]) if study else ("", [])
-    q = f"""SELECT r.run_id, r.study, r.setup, r.z0, r.variant, r.status, r.wall_s,
+    replicate = "r.replicate" if "replicate" in cols else "0"
+    q = f"""SELECT r.run_id, r.study, r.setup, r.z0, r.variant, {replicate}, r.status, r.wall_s,
                    s.time_to_075_s, s.time_to_080_s, s.final_density, s.out_of_range_fraction
             FROM runs r LEFT JOIN summaries s USING (run_id) {where}
-            ORDER BY r.setup, r.z0, r.variant"""
+            ORDER BY r.setup, r.z0, r.variant{", r.replicate" if "replicate" in cols else ""}"""
     runs = []
     for row in db.execute(q, args):
-        rid, st, setup, z0, variant, status, wall, t75, t80, fd, oor = row
+        rid, st, setup, z0, variant, rep, status, wall, t75, t80, fd, oor = row
         runs.append(dict(run_id=rid, study=st, setup=str(setup), z0=float(z0), variant=variant,
-                         status=status, wall_s=wall, t75=t75, t80=t80, final_density=fd, oor=oor))
+                         rep=int(rep or 0), status=status, wall_s=wall, t75=t75, t80=t80,
+                         final_density=fd, oor=oor))
     if not runs:
         die(f"no runs{' of study ' + study if study else ''} in the database")
     return runs
@@ -108,7 +112,8 @@ def density_figure(db, runs, setups, variants, out_png, tmpdir, title, ykey):
             if len(variants) == 1 else COLORS[int(r["z0"]) - 4]
         dash = setups.index(r["setup"]) + 1 if len(variants) == 1 else variants.index(r["variant"]) + 1
         label = f"setup {r['setup']}, {z0_label(r['z0'])}" + ("" if len(variants) == 1 else ", " + r["variant"].replace("_", " "))
-        plots.append(f'"{path}" using 1:2 with lines lw 2 dt {dash} lc rgb "{color}" title "{label}"')
+        key = f'title "{label}"' if r["rep"] == 0 else "notitle"
+        plots.append(f'"{path}" using 1:2 with lines lw {2 if r["rep"] == 0 else 1} dt {dash} lc rgb "{color}" {key}')
     axes = ('set xlabel "time (h)"\nset ylabel "relative density"\nset key right bottom\n'
             if ykey == "density" else
             'set xlabel "relative density"\nset ylabel "mean coordination number Z"\nset key left top\n')
@@ -137,7 +142,7 @@ def fig1b(db, runs, out_png, tmpdir):
 def fig1c(db, runs, out_png, tmpdir):
     panels = []
     for setup in ("1", "2"):
-        hist = []
+        by_z0 = {}  # Z0 -> the seeds' histograms (fractions)
         for r in runs:
             if r["setup"] != setup or r["variant"] != runs[0]["variant"]:
                 continue
@@ -145,7 +150,10 @@ def fig1c(db, runs, out_png, tmpdir):
             if pts and pts[0][3]:
                 h = json.loads(pts[0][3])
                 total = sum(h) or 1
-                hist.append((r["z0"], [v / total for v in h]))
+                by_z0.setdefault(r["z0"], []).append([v / total for v in h])
+        # the mean over the seeds, bin by bin
+        hist = [(z0, [sum(h[z] if z < len(h) else 0 for h in hs) / len(hs) for z in range(max(map(len, hs)))])
+                for z0, hs in by_z0.items()]
         if hist:
             panels.append((setup, sorted(hist)))
     if not panels:
@@ -154,7 +162,7 @@ def fig1c(db, runs, out_png, tmpdir):
     script = f'set multiplot layout 1,{len(panels)}\nset style data histograms\nset style fill solid 0.7\n' \
              'set boxwidth 0.9\nset grid y\nset xlabel "coordination number Z"\nset ylabel "fraction of particles"\n'
     for setup, hist in panels:
-        rows = [[z] + [h[1][z] for h in hist] for z in range(0, 13)]
+        rows = [[z] + [h[1][z] if z < len(h[1]) else 0 for h in hist] for z in range(0, 13)]
         path = write_data(tmpdir, f"f1c_{setup}.dat", rows)
         cols = ", ".join(f'"{path}" using {k + 2}:xtic(sprintf("%d", $1)) lc rgb "{COLORS[k]}" title "{z0_label(h[0])}"'
                          for k, h in enumerate(hist))
@@ -223,12 +231,12 @@ def main():
                        "Mean Z against density, setups 3 (solid) and 4 (dashed) (Fig. 4b)", "z")
     with open(o("figures.csv"), "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["setup", "z0", "variant", "status", "initial_density", "initial_mean_z", "time_to_075_s",
+        w.writerow(["setup", "z0", "variant", "replicate", "status", "initial_density", "initial_mean_z", "time_to_075_s",
                     "time_to_080_s", "final_density", "out_of_range_fraction", "wall_s"])
         for r in runs:
             pts = curve(db, r["run_id"])
             d0, z0 = (pts[0][1], pts[0][2]) if pts else ("", "")
-            w.writerow([r["setup"], f"{r['z0']:g}", r["variant"], r["status"], d0, z0, r["t75"], r["t80"],
+            w.writerow([r["setup"], f"{r['z0']:g}", r["variant"], r["rep"], r["status"], d0, z0, r["t75"], r["t80"],
                         r["final_density"], r["oor"], r["wall_s"]])
     print(o("figures.csv"))
 

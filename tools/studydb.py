@@ -5,6 +5,7 @@ Python standard library only. The database is opened read-only; nothing is writt
 import argparse
 import json
 import math
+import os
 import sqlite3
 import sys
 
@@ -111,3 +112,12 @@ def interpolate(points, t):
 
 def finite(x):
     return x is not None and isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def write_markdown(out_dir, name, lines):
+    """Writes the lines to OUT_DIR/NAME (making the directory) and says so."""
+    os.makedirs(out_dir, exist_ok=True)
+    path = os.path.join(out_dir, name)
+    with open(path, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    print(f"wrote {path}")

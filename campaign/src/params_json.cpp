@@ -213,6 +213,8 @@ void read_simulation_params(const json& j, const std::string& where, const std::
   section("output", [&](ObjectReader& s) {
     s.number("every_density", p.output.every_density, kNonNegative);
     s.number("every_time_s", p.output.every_time_s, kNonNegative);
+    s.number("early_every_density", p.output.early_every_density, kNonNegative);
+    s.number("early_window_density", p.output.early_window_density, kNonNegative);
     s.finish();
   });
   r.integer("threads", p.threads, 1, 1024);
@@ -253,6 +255,19 @@ SimulationParams simulation_params_from_json(const json& j, const std::string& w
   detail::check_simulation_params(p, where, "");
   return p;
 }
+
+namespace {
+// The early-sampling keys are written only when it is on: the parameters, and so the run ids,
+// of every run without it stay what they were before the option existed.
+json output_json(const OutputOptions& o) {
+  json j = {{"every_density", o.every_density}, {"every_time_s", o.every_time_s}};
+  if (o.early_every_density > 0) {
+    j["early_every_density"] = o.early_every_density;
+    j["early_window_density"] = o.early_window_density;
+  }
+  return j;
+}
+}  // namespace
 
 json to_json(const SimulationParams& p) {
   using detail::enum_name;
@@ -300,8 +315,7 @@ json to_json(const SimulationParams& p) {
         {"inertia_ratio_limit", p.explicit_scheme.inertia_ratio_limit}}},
       {"applied_pressure_Pa", p.applied_pressure_Pa},
       {"stop", {{"density", p.stop.density}, {"time_s", p.stop.time_s}, {"steps", p.stop.steps}}},
-      {"output",
-       {{"every_density", p.output.every_density}, {"every_time_s", p.output.every_time_s}}},
+      {"output", output_json(p.output)},
       {"threads", p.threads},
       {"neighbor_skin_fraction", p.neighbor_skin_fraction},
       {"sort_every_rebuilds", p.sort_every_rebuilds}};

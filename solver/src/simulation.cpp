@@ -76,6 +76,10 @@ std::string params_fingerprint(const SimulationParams& p) {
   w.put(p.applied_pressure_Pa);
   w.put(p.neighbor_skin_fraction);
   w.put(p.sort_every_rebuilds);
+  if (p.output.early_every_density > 0) {  // caps the steps; hashed only when on (older hashes stay valid)
+    w.put(p.output.early_every_density);
+    w.put(p.output.early_window_density);
+  }
   return sha256_bytes(w.bytes());
 }
 
@@ -417,7 +421,14 @@ struct Simulation::Impl {
     if (samples.empty()) return true;
     const Sample& last = samples.back();
     return density() - last.density >= params.output.every_density ||
-           t - last.t_s >= params.output.every_time_s;
+           t - last.t_s >= params.output.every_time_s ||
+           (early_sampling() && density() - last.density >= params.output.early_every_density);
+  }
+
+  // Inside the early-sampling window (OutputOptions::early_every_density).
+  bool early_sampling() const {
+    const OutputOptions& o = params.output;
+    return o.early_every_density > 0 && !samples.empty() && density() < samples.front().density + o.early_window_density;
   }
 
   // Time step from velocities qs (and, if given, a second velocity field qs2: the smaller step
@@ -446,6 +457,10 @@ struct Simulation::Impl {
   double cap_dt(double dt, double max_dT) const {
     const double rate = std::abs(program.rate_at(t));
     if (rate > 0 && max_dT > 0) dt = std::min(dt, max_dT / rate);
+    // Early sampling: a step raises the density by about -3 rho edot dt (edot: the box rate of
+    // the current velocities); keep that within one sample interval.
+    if (early_sampling() && q.size() > 0 && q[q.size() - 1] < 0)
+      dt = std::min(dt, params.output.early_every_density / (-3 * density() * q[q.size() - 1]));
     const double tb = program.next_breakpoint(t);
     if (tb - t > 0 && tb - t < dt) dt = tb - t;
     if (params.stop.time_s > 0 && params.stop.time_s - t > 0) dt = std::min(dt, params.stop.time_s - t);
@@ -556,6 +571,7 @@ struct Simulation::Impl {
     const QuasiStaticOptions& o = params.quasi_static;
     constexpr double kSafety = 0.9, kShrinkMin = 0.2, kGrowMax = 5;
     constexpr int kMaxRejections = 60;
+    constexpr double kEarlyOvershoot = 1.5;
     // First step: the displacement estimate at the strain default; later: the controller's.
     double dt = dt_next > 0 ? dt_next : choose_dt(q, QuasiStaticOptions{}.max_step_strain, 0, o.max_dt_s);
     bool rejected = false;
@@ -571,6 +587,15 @@ struct Simulation::Impl {
       const double factor = ratio > 0 ? kSafety / std::sqrt(ratio) : kGrowMax;
       if (ratio <= 1) {
         advance(x, box, 0.5 * (q + q2), dt, x1, L1);
+        // Early sampling: the cap in cap_dt is an estimate from the start velocities; a step
+        // that still rose the density by more than 1.5 sample intervals is redone shorter.
+        const double rise = volume_solid / (L1 * L1 * L1) - density();
+        if (early_sampling() && rise > kEarlyOvershoot * params.output.early_every_density &&
+            attempt < kMaxRejections) {
+          ++rejected_steps;
+          dt *= params.output.early_every_density / rise;
+          continue;
+        }
         q = std::move(q2);
         dt_next = dt * std::clamp(factor, kShrinkMin, rejected ? 1.0 : kGrowMax);
         commit_step(std::move(x1), L1, dt);

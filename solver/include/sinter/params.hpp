@@ -104,6 +104,11 @@ struct StopCriteria {
 struct OutputOptions {
   double every_density = 0.002;       // sample when density rose by this much
   double every_time_s = 60;           // ... or this much time passed
+  // Fine sampling at the start (0: off): while the density is below its initial value plus
+  // early_window_density, a sample whenever it rose by early_every_density, and no step longer
+  // than that in density, so that an early transient of Z (the paper's claim (d)) is resolved.
+  double early_every_density = 0;
+  double early_window_density = 0.01;
 };
 
 struct SimulationParams {
