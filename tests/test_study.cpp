@@ -57,7 +57,8 @@ TEST(Study, ShippedStudiesExpandToTheDocumentedCounts) {
     const char* file;
     std::size_t runs, packings;
   } cases[] = {{"ci-mini.json", 16, 8},
-               {"paper.json", 24, 12},
+               {"paper.json", 72, 36},
+               {"paper-early.json", 18, 18},
                {"paper-small.json", 24, 12},
                {"examples/step-size-convergence.json", 40, 8}};
   for (const auto& c : cases) {
