@@ -49,7 +49,7 @@ def fmt_stat(values, spec=".1f", expected=None):
     m, sd, n = stat(values)
     if n == 0:
         return "–"
-    t = fmt(m, spec) + (f" ± {fmt(sd, spec)}" if sd is not None else "")
+    t = fmt(m, spec) + (f" ± {fmt(sd, spec.replace('+', ''))}" if sd is not None else "")
     return t + (f" (n={n})" if expected and n < expected else "")
 
 
