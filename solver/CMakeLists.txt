@@ -13,3 +13,6 @@ target_compile_definitions(sinter_solver PUBLIC
   SINTER_DATA_DIR="${SINTER_DATA_DIR}" SINTER_MODEL_VERSION="${SINTER_MODEL_VERSION}")
 # sqrt without the errno branch in the generator's pair loops (results unchanged).
 set_source_files_properties(src/packing_generator.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+# The law's templates take lanes by value in functions compiled without AVX: GCC notes the ABI
+# of such calls, but each of them is inlined into a kernel compiled with AVX (law_pass.cpp).
+set_property(SOURCE src/law_pass.cpp APPEND PROPERTY COMPILE_OPTIONS -Wno-psabi)

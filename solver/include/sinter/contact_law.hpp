@@ -21,6 +21,42 @@ struct ContactCoefficients {
   bool out_of_range = false;      // a table with nonzero weight was read outside its trusted range
 };
 
+// The law's constants for one step, in the number type T (doubles, or broadcast to lanes).
+template <class T>
+struct LawConstants {
+  T surface_energy, k8, mu_k8, mu;  // k8 = pi k_B T / (8 Omega delta D_b)
+  bool overlap, martin;             // size mapping overlap; tangential law martin
+};
+
+template <class T, class Mask>
+struct LawTerms {
+  T s, neck_ratio, neck_radius, sintering_force, eta_n, eta_t;
+  Mask out_of_range;
+};
+
+// MODEL.md sections 3-4 for one contact, in the number type T: doubles (ContactLaw::evaluate),
+// or one contact per lane (the vector kernels of the law pass, solver/src/law_pass.cpp), where
+// `views` is the law's SurfaceViews broadcast. ri, rj radii, rij centre distance, w the blend
+// weight of the contact's Z (z_blend_weight).
+template <class Views, class T>
+[[gnu::always_inline]] inline auto law_terms(const Views& views, const LawConstants<T>& k, T ri, T rj, T rij, T w) {
+  // R* = 2 ri rj / (ri + rj) and 1/R* from one division (a few ulp from the quotients).
+  const T p = T(2.0) * ri * rj, m = ri + rj, d = T(1.0) / (p * m);
+  const T r_star = p * p * d, inv_r_star = m * m * d;
+  const T s = k.overlap ? neg_mul_add(m - rij, inv_r_star, T(2.0)) : rij * inv_r_star;
+  const auto p6 = read_branch(pick(views.sc, s >= views.s_jump), s);  // sc: the branch at s
+  const auto p8 = read_branch(views.bcc, s);
+  const T neck_ratio = mul_add(p8.X - p6.X, w, p6.X);
+  const T fhat = mul_add(p8.F - p6.F, w, p6.F);
+  // A table counts only where its weight is nonzero.
+  const auto out_of_range = mask_or(and_not(p6.in_range, w != T(1.0)), and_not(p8.in_range, w != T(0.0)));
+  const T neck_radius = neck_ratio * r_star, c2 = neck_radius * neck_radius;
+  const T eta_n = c2 * c2 * k.k8;
+  const T eta_t = k.martin ? c2 * (r_star * r_star) * k.mu_k8 : k.mu * eta_n;
+  return LawTerms<T, decltype(out_of_range)>{s, neck_ratio, neck_radius, k.surface_energy * r_star * fhat,
+                                             eta_n, eta_t, out_of_range};
+}
+
 struct ContactLaw {
   const EquilibriumSurfaces* tables = nullptr;
   SurfaceViews views;  // of *tables, flat
@@ -59,23 +95,15 @@ struct ContactLaw {
   // The same with the contact's Z and its blend weight w = z_blend_weight(z) given (the assembly
   // loop takes w from a small per-step table instead of evaluating the quartic per contact).
   ContactCoefficients evaluate_weighted(double ri, double rj, double rij, double z, double w) const {
-    ContactCoefficients c;
-    // R* = 2 ri rj / (ri + rj) and 1/R* from one division (a few ulp from the quotients).
-    const double p = 2 * ri * rj, m = ri + rj, d = 1 / (p * m);
-    const double r_star = p * p * d, inv_r_star = m * m * d;
-    c.s = size_mapping == SizeMapping::overlap ? 2 - (m - rij) * inv_r_star : rij * inv_r_star;
-    c.z = z;
-    const SurfacePoint p6 = views.sc_at(c.s), p8 = views.bcc.at(c.s);
-    c.neck_ratio = p6.X + (p8.X - p6.X) * w;
-    const double fhat = p6.Fhat + (p8.Fhat - p6.Fhat) * w;
-    c.out_of_range = (w != 1 && p6.out_of_range) || (w != 0 && p8.out_of_range);
-    c.neck_radius_m = c.neck_ratio * r_star;
-    c.sintering_force_N = surface_energy_J_m2 * r_star * fhat;
-    const double c2 = c.neck_radius_m * c.neck_radius_m;
-    const double k8 = kPi * kinetic_factor / 8;  // loop-invariant when the law is a local copy
-    c.eta_n = c2 * c2 * k8;
-    c.eta_t = tangential_law == TangentialLaw::martin ? c2 * (r_star * r_star) * (mu * k8) : mu * c.eta_n;
-    return c;
+    const auto t = law_terms(views, constants(), ri, rj, rij, w);
+    return {t.s, z, t.neck_ratio, t.neck_radius, t.sintering_force, t.eta_n, t.eta_t, t.out_of_range};
+  }
+
+  // Loop-invariant when the law is a local copy.
+  LawConstants<double> constants() const {
+    const double k8 = kPi * kinetic_factor / 8;
+    return {surface_energy_J_m2, k8, mu * k8, mu, size_mapping == SizeMapping::overlap,
+            tangential_law == TangentialLaw::martin};
   }
 };
 

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "sinter/lane_ops.hpp"
+
 namespace sinter {
 
 inline constexpr double kHoldBelowS = 1.5;  // where the porosity 1 - pi sqrt(3) / s^3 is -0.61
@@ -27,24 +29,54 @@ struct alignas(64) SurfaceCell {
   double X[4], F[4];  // cubic coefficients in t = (s - s_k) / h on [s_k, s_k+1]: one cache line
 };
 
+// The cell that u = (s - lo) / h falls in (k = trunc u), its coefficients and t = u - k: for
+// doubles here; solver/src/lanes.hpp reads one cell per lane.
+template <class T>
+struct CellAt {
+  T t, X[4], F[4];
+};
+inline CellAt<double> cell_at(const SurfaceCell* cell, double u) {
+  const int k = static_cast<int>(u);  // <= n - 1: the last cell is the constant at hi
+  const SurfaceCell& c = cell[k];
+  return {u - k, {c.X[0], c.X[1], c.X[2], c.X[3]}, {c.F[0], c.F[1], c.F[2], c.F[3]}};
+}
+
+template <class T>
+T horner(const T (&a)[4], T t) {
+  return mul_add(mul_add(mul_add(a[3], t, a[2]), t, a[1]), t, a[0]);
+}
+
+template <class T, class Mask>
+struct BranchRead {
+  T X, F;
+  Mask in_range;  // s in the trusted range [lo, hi]
+};
+
+// One branch read at s, in the number type T: a BranchView and a double (BranchView::at), or
+// the same view broadcast to lanes and one contact per lane (the vector kernels of the law
+// pass). Branch-free: s is held at `hold`, the cubic is read at s clamped to [lo, hi], and the
+// end slope carries it on outside (exact: the cubic's value at lo is the value there). NaN s
+// reads a finite cell and gives NaN values. Always inlined: GCC 12 otherwise calls it out of
+// line from the scalar loop.
+template <class View, class T>
+[[gnu::always_inline]] inline auto read_branch(const View& v, T s) {
+  const T se = lane_max(s, v.hold), sc = lane_min(lane_max(se, v.lo), v.hi), e = se - sc;
+  const auto c = cell_at(v.cell, (sc - v.lo) * v.inv_h);
+  const auto above = se > v.hi;
+  const T nan = T(0.0) * s;
+  const T X = mul_add(pick(v.dX, above), e, horner(c.X, c.t)) + nan;
+  const T F = mul_add(pick(v.dF, above), e, horner(c.F, c.t)) + nan;
+  return BranchRead<T, decltype(above)>{X, F, mask_and(s >= v.lo, s <= v.hi)};
+}
+
 // What a contact loop needs of one branch, flat (a law copies it; no pointer chasing per read).
 struct BranchView {
   double lo = 0, hi = 0, inv_h = 0, hold = 0;  // trusted range, 1 / grid step, hold point
   double dX[2] = {}, dF[2] = {};               // end slopes at lo and hi (linear extension)
   const SurfaceCell* cell = nullptr;
-  // Branch-free (the contact loop vectorises): s is held at `hold`, the cubic is read at s
-  // clamped to [lo, hi], and the end slope carries it on outside (exact: the cubic's value at lo
-  // is the value there). NaN s reads a finite cell and gives NaN values.
   SurfacePoint at(double s) const {
-    const double se = std::max(hold, s), sc = std::min(hi, std::max(lo, se)), e = se - sc;
-    const double u = (sc - lo) * inv_h;
-    const int k = static_cast<int>(u);  // <= n - 1: the last cell is the constant at hi
-    const double t = u - k, nan = 0 * s;
-    const SurfaceCell& c = cell[k];
-    const int side = se > hi;
-    return {c.X[0] + t * (c.X[1] + t * (c.X[2] + t * c.X[3])) + dX[side] * e + nan,
-            c.F[0] + t * (c.F[1] + t * (c.F[2] + t * c.F[3])) + dF[side] * e + nan,
-            !(s >= lo && s <= hi)};
+    const auto r = read_branch(*this, s);
+    return {r.X, r.F, !r.in_range};
   }
 };
 
@@ -82,7 +114,7 @@ struct SurfaceViews {
   double s_jump = 0;
   SurfaceViews() = default;
   SurfaceViews(const SurfaceTable& sc_table, const SurfaceTable& bcc_table);
-  SurfacePoint sc_at(double s) const { return sc[s >= s_jump].at(s); }
+  SurfacePoint sc_at(double s) const { return pick(sc, s >= s_jump).at(s); }
 };
 
 struct EquilibriumSurfaces {
