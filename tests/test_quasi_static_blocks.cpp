@@ -13,6 +13,7 @@
 #include "sinter/reference.hpp"
 #include "sinter/simulation.hpp"
 #include "support/lattices.hpp"
+#include "support/law_sweep.hpp"
 
 using namespace sinter;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
@@ -262,102 +263,114 @@ TEST(LawPass, ZWeightTableEqualsEvaluate) {
   }
 }
 
-TEST(LawPass, VectorKernelsEqualBaselineToRoundOff) {
+namespace {
+
+// The law pass's kernels, one test case each: a kernel this CPU cannot run is reported as
+// skipped, not passed.
+std::string kernel_name(LawKernel k) {
+  return k == LawKernel::baseline ? "baseline" : k == LawKernel::avx2 ? "avx2" : "avx512";
+}
+bool cpu_runs(LawKernel k) {
+  const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return k == LawKernel::baseline || (avx2 && (k == LawKernel::avx2 || __builtin_cpu_supports("avx512f")));
+}
+class LawKernelTest : public ::testing::TestWithParam<LawKernel> {
+ protected:
+  void SetUp() override {
+    if (!cpu_runs(GetParam())) GTEST_SKIP() << kernel_name(GetParam()) << ": this CPU lacks its instructions";
+  }
+};
+using VectorLawKernel = LawKernelTest;
+using AnyLawKernel = LawKernelTest;
+std::string param_name(const ::testing::TestParamInfo<LawKernel>& i) { return kernel_name(i.param); }
+
+}  // namespace
+
+namespace sinter {
+void PrintTo(LawKernel k, std::ostream* os) { *os << kernel_name(k); }  // test names: "GetParam() = avx2"
+}  // namespace sinter
+
+TEST_P(VectorLawKernel, EqualsBaselineToRoundOff) {
   // The AVX2 and AVX-512 kernels are the same law in 4 and 8 lanes (FMA, lane-wise sums): every output within
   // 1e-13 relative of the baseline kernel, the out-of-range count exact, NaN geometry NaN. The
   // contacts sweep s over every piece of the tables: held (s < 1.5), linear below, the sc
   // closed- and open-pore branches and their jump, the splines, linear above; 8k + 3 of them so
   // the scalar remainder runs too; both size mappings and both tangential laws.
-  if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma")) GTEST_SKIP() << "no AVX2";
-  std::vector<LawKernel> kernels = {LawKernel::avx2};
-  if (__builtin_cpu_supports("avx512f")) kernels.push_back(LawKernel::avx512);
-  std::mt19937_64 rng(7);
-  std::uniform_real_distribution<double> u(0, 1);
-  const int n = 400;
-  std::vector<double> radius(n);
-  std::vector<int> z(n);
-  for (int i = 0; i < n; ++i) radius[i] = 75e-9 * std::exp(0.5 * (u(rng) - 0.5)), z[i] = 1 + static_cast<int>(12 * u(rng));
-  std::vector<ContactGeometry> contacts;
-  for (int k = 0; k < 1203; ++k) {
-    const int i = static_cast<int>(n * u(rng)), j = (i + 1 + static_cast<int>((n - 1) * u(rng))) % n;
-    const double rij = (radius[i] + radius[j]) * (0.3 + 0.75 * u(rng));  // s from about -0.8 to 2.1
-    const double th = 2 * kPi * u(rng), ct = 2 * u(rng) - 1, st = std::sqrt(1 - ct * ct);
-    contacts.push_back({std::min(i, j), std::max(i, j), rij * Vec3(st * std::cos(th), st * std::sin(th), ct), rij});
-  }
-  contacts[5].rij = contacts[5].d.x() = std::nan("");  // NaN geometry stays NaN in both
+  const LawKernel kernel = GetParam();
+  const test::LawSweep sweep = test::law_sweep();  // contact 5: NaN geometry, NaN in both
+  const std::vector<double>& radius = sweep.radius;
+  const std::vector<int>& z = sweep.z;
+  const std::vector<ContactGeometry>& contacts = sweep.contacts;
   for (SizeMapping sm : {SizeMapping::overlap, SizeMapping::paper_literal})
-    for (TangentialLaw tl : {TangentialLaw::martin, TangentialLaw::scaled_normal})
-      for (LawKernel kernel : kernels) {
-        SCOPED_TRACE(kernel == LawKernel::avx2 ? "avx2" : "avx512");
-        ModelOptions o;
-        o.size_mapping = sm;
-        o.tangential_law = tl;
-        const ContactLaw law = ContactLaw::at(Material{}, o, shipped_equilibrium_surfaces(), 1500, 6);
-        QuasiStaticSystem a, b;
-        a.law_kernel = LawKernel::baseline;
-        b.law_kernel = kernel;
-        a.assemble_law(contacts, radius, z, law, 1e-9, 1);
-        b.assemble_law(contacts, radius, z, law, 1e-9, 1);
-        EXPECT_EQ(a.out_of_range, b.out_of_range);
-        EXPECT_GT(a.out_of_range, 100);  // the sweep does leave the trusted range
-        auto near = [](double x, double y, const char* what, std::size_t k) {
-          if (std::isnan(x) || std::isnan(y)) {
-            EXPECT_TRUE(std::isnan(x) && std::isnan(y)) << what << " contact " << k;
-            return;
-          }
-          EXPECT_NEAR(x, y, 1e-13 * std::abs(x)) << what << " contact " << k;  // round-off
-        };
-        for (std::size_t k = 0; k < contacts.size(); ++k) {
-          const ContactRow &ra = a.rows()[k], &rb = b.rows()[k];
-          EXPECT_EQ(ra.i, rb.i);
-          EXPECT_EQ(ra.j, rb.j);
-          for (auto [x, y, what] : {std::tuple{ra.nx, rb.nx, "nx"}, {ra.ny, rb.ny, "ny"}, {ra.nz, rb.nz, "nz"},
-                                    {ra.len(), rb.len(), "len"}, {ra.ai, rb.ai, "ai"}, {ra.aj, rb.aj, "aj"},
-                                    {ra.eta_n, rb.eta_n, "eta_n"}, {ra.eta_t, rb.eta_t, "eta_t"},
-                                    {a.sintering_force()[k], b.sintering_force()[k], "F_a"},
-                                    {a.neck_ratio()[k], b.neck_ratio()[k], "c/R*"}})
-            near(x, y, what, k);
+    for (TangentialLaw tl : {TangentialLaw::martin, TangentialLaw::scaled_normal}) {
+      ModelOptions o;
+      o.size_mapping = sm;
+      o.tangential_law = tl;
+      const ContactLaw law = ContactLaw::at(Material{}, o, shipped_equilibrium_surfaces(), 1500, 6);
+      QuasiStaticSystem a, b;
+      a.law_kernel = LawKernel::baseline;
+      b.law_kernel = kernel;
+      a.assemble_law(contacts, radius, z, law, 1e-9, 1);
+      b.assemble_law(contacts, radius, z, law, 1e-9, 1);
+      EXPECT_EQ(a.out_of_range, b.out_of_range);
+      EXPECT_GT(a.out_of_range, 100);  // the sweep does leave the trusted range
+      auto near = [](double x, double y, const char* what, std::size_t k) {
+        if (std::isnan(x) || std::isnan(y)) {
+          EXPECT_TRUE(std::isnan(x) && std::isnan(y)) << what << " contact " << k;
+          return;
         }
-        EXPECT_TRUE(std::isnan(b.rows()[5].eta_n));
-        EXPECT_TRUE(std::isnan(a.mean_eta_n) && std::isnan(b.mean_eta_n));  // the sums see the NaN
+        EXPECT_NEAR(x, y, 1e-13 * std::abs(x)) << what << " contact " << k;  // round-off
+      };
+      for (std::size_t k = 0; k < contacts.size(); ++k) {
+        const ContactRow &ra = a.rows()[k], &rb = b.rows()[k];
+        EXPECT_EQ(ra.i, rb.i);
+        EXPECT_EQ(ra.j, rb.j);
+        for (auto [x, y, what] : {std::tuple{ra.nx, rb.nx, "nx"}, {ra.ny, rb.ny, "ny"}, {ra.nz, rb.nz, "nz"},
+                                  {ra.len(), rb.len(), "len"}, {ra.ai, rb.ai, "ai"}, {ra.aj, rb.aj, "aj"},
+                                  {ra.eta_n, rb.eta_n, "eta_n"}, {ra.eta_t, rb.eta_t, "eta_t"},
+                                  {a.sintering_force()[k], b.sintering_force()[k], "F_a"},
+                                  {a.neck_ratio()[k], b.neck_ratio()[k], "c/R*"}})
+          near(x, y, what, k);
       }
+      EXPECT_TRUE(std::isnan(b.rows()[5].eta_n));
+      EXPECT_TRUE(std::isnan(a.mean_eta_n) && std::isnan(b.mean_eta_n));  // the sums see the NaN
+    }
 }
 
-TEST(LawPass, LeverArmsAreClampedToTheCentreDistance) {
+INSTANTIATE_TEST_SUITE_P(LawPass, VectorLawKernel, ::testing::Values(LawKernel::avx2, LawKernel::avx512), param_name);
+
+TEST_P(AnyLawKernel, LeverArmsAreClampedToTheCentreDistance) {
   // MODEL.md section 4: a_i = (r^2 + r_i^2 - r_j^2) / 2r within [0, r]. A small sphere sunk into
   // a big one (r_j^2 > r^2 + r_i^2) gets a_i = 0: the neck plane through its centre, so it turns
   // with its host instead of on a lever arm of microns; the mirror case gets a_i = r; a pair the
-  // tables describe keeps the formula bit for bit. Every kernel the CPU has.
+  // tables describe keeps the formula bit for bit.
   const std::vector<double> radius = {10e-9, 100e-9, 75e-9, 75e-9};
   const std::vector<int> z = {1, 1, 1, 1};
   auto pair = [](int i, int j, double rij) { return ContactGeometry{i, j, Vec3(rij, 0, 0), rij}; };
   const std::vector<ContactGeometry> contacts = {pair(0, 1, 20e-9), pair(1, 0, 20e-9), pair(2, 3, 140e-9), pair(0, 2, 50e-9),
                                                  pair(0, 1, 20e-9), pair(1, 0, 20e-9), pair(2, 3, 140e-9), pair(0, 2, 50e-9),
                                                  pair(0, 1, 20e-9)};  // 9: vector lanes and the remainder
-  std::vector<LawKernel> kernels = {LawKernel::baseline};
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) kernels.push_back(LawKernel::avx2);
-  if (__builtin_cpu_supports("avx512f")) kernels.push_back(LawKernel::avx512);
   const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, shipped_equilibrium_surfaces(), 1500, 1);
-  for (LawKernel kernel : kernels) {
-    QuasiStaticSystem sys;
-    sys.law_kernel = kernel;
-    sys.assemble_law(contacts, radius, z, law, 1e-9, 1);
-    for (std::size_t k = 0; k < contacts.size(); ++k) {
-      const ContactRow& r = sys.rows()[k];
-      const double rij = contacts[k].rij, ri = radius[contacts[k].i], rj = radius[contacts[k].j];
-      const double raw = (rij * rij + ri * ri - rj * rj) / (2 * rij);
-      EXPECT_GE(r.ai, 0) << k;
-      EXPECT_LE(r.ai, rij) << k;
-      EXPECT_DOUBLE_EQ(r.ai + r.aj, rij) << k;
-      if (raw < 0) EXPECT_EQ(r.ai, 0) << k;          // sunk small sphere i
-      else if (raw > rij) EXPECT_EQ(r.aj, 0) << k;   // sunk small sphere j
-      else EXPECT_NEAR(r.ai, raw, 1e-13 * rij) << k;  // unclamped: the formula to round-off
-    }
-    EXPECT_EQ(sys.rows()[0].ai, 0);   // 10 nm in 100 nm at 20 nm: raw a_i = -237 nm
-    EXPECT_EQ(sys.rows()[1].aj, 0);   // the same pair, named the other way round
-    EXPECT_NEAR(sys.rows()[2].ai, 70e-9, 1e-21);  // equal spheres: half the distance
+  QuasiStaticSystem sys;
+  sys.law_kernel = GetParam();
+  sys.assemble_law(contacts, radius, z, law, 1e-9, 1);
+  for (std::size_t k = 0; k < contacts.size(); ++k) {
+    const ContactRow& r = sys.rows()[k];
+    const double rij = contacts[k].rij, ri = radius[contacts[k].i], rj = radius[contacts[k].j];
+    const double raw = (rij * rij + ri * ri - rj * rj) / (2 * rij);
+    EXPECT_GE(r.ai, 0) << k;
+    EXPECT_LE(r.ai, rij) << k;
+    EXPECT_DOUBLE_EQ(r.ai + r.aj, rij) << k;
+    if (raw < 0) EXPECT_EQ(r.ai, 0) << k;          // sunk small sphere i
+    else if (raw > rij) EXPECT_EQ(r.aj, 0) << k;   // sunk small sphere j
+    else EXPECT_NEAR(r.ai, raw, 1e-13 * rij) << k;  // unclamped: the formula to round-off
   }
+  EXPECT_EQ(sys.rows()[0].ai, 0);   // 10 nm in 100 nm at 20 nm: raw a_i = -237 nm
+  EXPECT_EQ(sys.rows()[1].aj, 0);   // the same pair, named the other way round
+  EXPECT_NEAR(sys.rows()[2].ai, 70e-9, 1e-21);  // equal spheres: half the distance
 }
+INSTANTIATE_TEST_SUITE_P(LawPass, AnyLawKernel,
+                         ::testing::Values(LawKernel::baseline, LawKernel::avx2, LawKernel::avx512), param_name);
 
 TEST(Incidence, CountsFromZOrFromTheRowsGiveTheSameSystem) {
   // The incidence ranges come from z when it counts each particle's contacts; counts with the
