@@ -1,4 +1,4 @@
-// callgrind driver for the law pass's instruction count per kernel (docs/benchmarks.md section 15;
+// callgrind driver for the law pass's instruction count per kernel (docs/benchmarks.md section 16;
 // not built by CMake). fcc fixture, 5 law passes; kernel 1 baseline, 2 AVX2 (valgrind 3.19 has no AVX-512):
 //   g++ -std=gnu++20 -O3 -DNDEBUG -g -fopenmp -Isolver/include -Ibench -I/usr/include/suitesparse -isystem /usr/include/eigen3 \
 //       bench/callgrind_law.cpp build/release/solver/libsinter_solver.a -lcholmod -lsuitesparseconfig -lcrypto -o /tmp/cg_law

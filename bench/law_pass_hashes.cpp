@@ -1,5 +1,5 @@
 // Law pass outputs hashed per case, to compare two builds bit for bit (docs/benchmarks.md
-// section 15; not built by CMake). Every kernel, both size mappings and tangential laws, pair-mean
+// section 16; not built by CMake). Every kernel, both size mappings and tangential laws, pair-mean
 // and fixed Z, 1-3 threads, 0-8 contacts cut off the end (every remainder length), on packing files
 // compressed affinely (s over the tables), and the synthetic sweep of the kernel test (NaN geometry).
 // Build against each tree's solver library, run both, compare the outputs:
