@@ -4,18 +4,27 @@
     python3 tools/convergence-figure.py [--db results/convergence.db]
                                         [--study convergence] [--out results/convergence]
 
-Reference: the finished quasi-static run with the smallest max_step_strain (ties: the smallest
-cg_tolerance, then Heun). For every other run of the study:
+Reference: the finished quasi-static run with the smallest error_tolerance (error-controlled
+steps; ties: the smallest cg_tolerance), or, without such runs, the smallest max_step_strain (ties:
+the smallest cg_tolerance, then Heun). Its check: the next-tightest finished run of the reference's
+line (same scheme settings but the step), whose max abs drho bounds the reference's own error from
+above when the error falls with the tolerance. For every other run of the study:
   - drho_max: max |rho(t) - rho_ref(t)| over the samples of the run and of the reference within
-    their common time range (each curve linearly interpolated in time at the other's samples);
+    their common time range (each curve interpolated in time at the other's samples, cubic through
+    four neighbouring samples; linear until issue 11);
   - t80 error: |t_0.80 - t_0.80,ref| / t_0.80,ref (relative; time_to_080_s of the summaries);
   - cost: wall and user CPU time (provenance), force evaluations (assemblies of the contact law
     and the system) and matrix products (applications of the damping operator K):
-      quasi-static: assemblies = solves = steps x (1 for Euler, 2 for Heun) + 1 (the evaluation
-      at which the stop criterion is met, whose step is not taken);
+      quasi-static: assemblies = solves (the summaries' count: two per accepted Heun step, one
+      more per rejected step), or, where the store has no count, steps x (1 for Euler, 2 for
+      Heun) + 1 (the evaluation at which the stop criterion is met, whose step is not taken);
       products = cg_iterations_total + solves (Eigen's CG: one product for the initial residual of
       the warm start, one per iteration);
       explicit: assemblies = steps + 1, products = steps (one b - K q per step).
+Equal accuracy: each point of a step line of one scheme (quasi-static: max_step_strain or
+error_tolerance swept; explicit: max_step_strain swept) against every step line of the other,
+log-log interpolated. Cost split: user_s = a x assemblies + b x matrix products, least squares
+over the finished runs, as an estimate of where each scheme's time goes.
 Writes OUT/convergence.csv, OUT/convergence.md and OUT/accuracy-cost.png (gnuplot, three panels:
 drho_max against wall time, user CPU time and matrix products; a line per scheme and swept parameter;
 failed runs marked at the top of each panel with their failure class).
@@ -30,7 +39,9 @@ import tempfile
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import studydb  # noqa: E402
 
-SWEPT = {"quasi_static": ["max_step_strain", "cg_tolerance"], "explicit": ["max_step_strain", "mass_scale"]}
+SWEPT = {"quasi_static": ["max_step_strain", "error_tolerance", "cg_tolerance"],
+         "explicit": ["max_step_strain", "mass_scale"]}
+STEP = ("max_step_strain", "error_tolerance")
 
 
 def scheme_params(run):
@@ -38,13 +49,20 @@ def scheme_params(run):
     s = p["scheme"]
     o = p[s]
     if s == "quasi_static":
-        return s, {"max_step_strain": o["max_step_strain"], "cg_tolerance": o["cg_tolerance"],
-                   "integrator": o["integrator"]}
+        sp = {"cg_tolerance": o["cg_tolerance"], "integrator": o["integrator"],
+              "step_control": o.get("step_control", "strain")}
+        if sp["step_control"] == "error":
+            sp["error_tolerance"] = o["error_tolerance"]
+        else:
+            sp["max_step_strain"] = o["max_step_strain"]
+        return s, sp
     return s, {"max_step_strain": o["max_step_strain"], "mass_scale": o["mass_scale"],
                "mass_scaling": o["mass_scaling"], "fixed_dt_s": o["fixed_dt_s"]}
 
 
 def label(scheme, sp):
+    if scheme == "quasi_static" and "error_tolerance" in sp:
+        return f"QS error {sp['error_tolerance']:g} CG {sp['cg_tolerance']:g}"
     if scheme == "quasi_static":
         return f"QS {sp['integrator']} step {sp['max_step_strain']:g} tol {sp['cg_tolerance']:g}"
     return f"explicit {sp['mass_scaling']} m {sp['mass_scale']:g} step {sp['max_step_strain']:g}"
@@ -55,45 +73,82 @@ def costs(run, scheme, sp):
     if steps is None:
         return None, None
     if scheme == "quasi_static":
-        solves = steps * (2 if sp["integrator"] == "heun" else 1) + 1
+        solves = run.get("solves") or steps * (2 if sp["integrator"] == "heun" else 1) + 1
         return solves, (run["cg_iterations_total"] or 0) + solves
     return steps + 1, steps
 
 
+def cubic(points, t):
+    """Cubic Lagrange interpolation of [(t, y)] (ascending t) at t through the two samples on each
+    side (fewer at the ends). Linear interpolation between samples 10 s apart is off by ~1e-5 in
+    density from the curve's curvature alone, more than the reference's own error."""
+    n = len(points)
+    lo = studydb.bracket(points, t)
+    nodes = points[max(0, lo - 1):min(n, lo + 3)]
+    y = 0.0
+    for i, (ti, yi) in enumerate(nodes):
+        w = 1.0
+        for j, (tj, _) in enumerate(nodes):
+            if j != i:
+                if tj == ti:
+                    return yi
+                w *= (t - tj) / (ti - tj)
+        y += w * yi
+    return y
+
+
 def max_deviation(a, b):
-    """max |a(t) - b(t)| over the samples of both within the common time range."""
+    """max |a(t) - b(t)| over the samples of both within the common time range (the other curve
+    interpolated by cubic())."""
     lo, hi = max(a[0][0], b[0][0]), min(a[-1][0], b[-1][0])
     worst = 0.0
     for x, y in ((a, b), (b, a)):
         for t, rho in x:
             if lo <= t <= hi:
-                worst = max(worst, abs(rho - studydb.interpolate(y, t)))
+                worst = max(worst, abs(rho - cubic(y, t)))
     return worst
+
+
+def step_of(r):
+    return r["sp"].get("error_tolerance", r["sp"].get("max_step_strain"))
 
 
 def pick_reference(runs):
     done = [r for r in runs if r["status"] == "done" and r["failure_class"] is None and r["scheme"] == "quasi_static"]
     if not done:
         sys.exit("no finished quasi-static run to serve as the reference")
-    return min(done, key=lambda r: (r["sp"]["max_step_strain"], r["sp"]["cg_tolerance"],
-                                    r["sp"]["integrator"] != "heun"))
+    err = [r for r in done if "error_tolerance" in r["sp"]]
+    return min(err or done, key=lambda r: (step_of(r), r["sp"]["cg_tolerance"], r["sp"]["integrator"] != "heun"))
+
+
+def reference_check(runs, ref):
+    """The next-tightest finished run that differs from the reference in its step only."""
+    same = {k: v for k, v in ref["sp"].items() if k not in STEP}
+    cands = [r for r in runs if r is not ref and r["ok"] and r["scheme"] == ref["scheme"] and
+             {k: v for k, v in r["sp"].items() if k not in STEP} == same and
+             set(r["sp"]) == set(ref["sp"]) and step_of(r) > step_of(ref)]
+    return min(cands, key=step_of) if cands else None
 
 
 def lines(rows):
-    """Groups of >= 2 finished points of one scheme that differ in exactly one swept parameter."""
+    """Groups of >= 2 finished points of one scheme that differ in exactly one swept parameter (the
+    reference left out)."""
     out = []
     for scheme, names in SWEPT.items():
-        pts = [r for r in rows if r["scheme"] == scheme and not r["reference"]]
+        pts = [r for r in rows if r["scheme"] == scheme and not r["reference"] and r["ok"]]
         for name in names:
             groups = {}
-            for r in pts:
+            for r in (r for r in pts if name in r["sp"]):
                 key = tuple(sorted((k, v) for k, v in r["sp"].items() if k != name))
                 groups.setdefault(key, []).append(r)
             for key, g in groups.items():
                 if len({r["sp"][name] for r in g}) < 2:
                     continue
                 fixed = dict(key)
-                if scheme == "quasi_static":
+                if scheme == "quasi_static" and fixed.get("step_control") == "error":
+                    other = "cg_tolerance" if name == "error_tolerance" else "error_tolerance"
+                    title = f"quasi-static, error-controlled, {name} swept ({other} {fixed[other]:g})"
+                elif scheme == "quasi_static":
                     other = "cg_tolerance" if name == "max_step_strain" else "max_step_strain"
                     title = f"quasi-static {fixed['integrator']}, {name} swept ({other} {fixed[other]:g})"
                 else:
@@ -120,14 +175,14 @@ def main():
         r["scheme"], r["sp"] = scheme_params(r)
         r["label"] = label(r["scheme"], r["sp"])
         r["reference"] = False
+        r["ok"] = r["status"] == "done" and r["failure_class"] is None
     ref = pick_reference(runs)
     ref["reference"] = True
     ref_curve = studydb.curve(con, ref["run_id"])
     rows = []
     for r in runs:
         r["assemblies"], r["products"] = costs(r, r["scheme"], r["sp"])
-        ok = r["status"] == "done" and r["failure_class"] is None
-        r["ok"] = ok
+        ok = r["ok"]
         r["drho_max"] = r["t80_rel_error"] = None
         if ok:
             c = studydb.curve(con, r["run_id"])
@@ -137,23 +192,27 @@ def main():
         rows.append(r)
     os.makedirs(a.out, exist_ok=True)
 
-    fields = ["label", "scheme", "integrator", "max_step_strain", "cg_tolerance", "mass_scaling", "mass_scale",
+    fields = ["label", "scheme", "integrator", "step_control", "max_step_strain", "error_tolerance", "cg_tolerance",
+              "mass_scaling", "mass_scale",
               "status", "failure_class", "reference", "drho_max", "t80_s", "t80_rel_error", "steps",
-              "assemblies", "matrix_products", "cg_iterations_total", "wall_s", "user_s", "run_id"]
+              "assemblies", "matrix_products", "cg_iterations_total", "rejected_steps", "wall_s", "user_s", "run_id"]
     with open(os.path.join(a.out, "convergence.csv"), "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(fields)
         for r in rows:
             sp = r["sp"]
-            w.writerow([r["label"], r["scheme"], sp.get("integrator", ""), sp["max_step_strain"],
+            w.writerow([r["label"], r["scheme"], sp.get("integrator", ""), sp.get("step_control", ""),
+                        sp.get("max_step_strain", ""), sp.get("error_tolerance", ""),
                         sp.get("cg_tolerance", ""), sp.get("mass_scaling", ""), sp.get("mass_scale", ""),
                         r["status"], r["failure_class"] or "", int(r["reference"]), fmt(r["drho_max"]),
                         fmt(r["time_to_080_s"]), fmt(r["t80_rel_error"]), r["steps"], r["assemblies"],
-                        r["products"], r["cg_iterations_total"], fmt(r["wall_s"]), fmt(r["user_s"]), r["run_id"]])
+                        r["products"], r["cg_iterations_total"], fmt(r.get("rejected_steps")), fmt(r["wall_s"]),
+                        fmt(r["user_s"]), r["run_id"]])
 
     groups = lines(rows)
     speedups = equal_accuracy(groups)
-    write_markdown(a, rows, ref, speedups)
+    check = reference_check(rows, ref)
+    write_markdown(a, rows, ref, speedups, check, cost_split(rows))
     draw(a, rows, groups, ref["label"])
     print(open(os.path.join(a.out, "convergence.md")).read())
 
@@ -170,8 +229,11 @@ def equal_accuracy(groups):
     """For each finished point of a step line of one scheme: the cost of each step line of the other
     scheme at the same max abs drho (log-log interpolation between its two bracketing points; None
     outside its range), in user CPU time and in matrix products."""
-    step_lines = [g for g in groups if g[1] == "max_step_strain"]
+    step_lines = [g for g in groups if g[1] in STEP]
     out = []
+    for title_a, _, pts_a in step_lines:
+        for r in pts_a:
+            r["line"] = title_a
     for title_a, _, pts_a in step_lines:
         for title_b, _, pts_b in step_lines:
             if pts_a[0]["scheme"] == pts_b[0]["scheme"]:
@@ -187,12 +249,52 @@ def equal_accuracy(groups):
     return out
 
 
-def write_markdown(a, rows, ref, speedups):
+def cost_split(rows):
+    """Least-squares (c, a, b) of user_s = c + a x assemblies + b x matrix products over the finished
+    runs (c: the per-run overhead; None with fewer than 4 runs)."""
+    pts = [(1.0, r["assemblies"], r["products"], r["user_s"]) for r in rows
+           if r["ok"] and r["assemblies"] and r["products"] and r["user_s"]]
+    if len(pts) < 4:
+        return None
+    m = [[sum(p[i] * p[j] for p in pts) for j in range(3)] + [sum(p[i] * p[3] for p in pts)] for i in range(3)]
+    for i in range(3):  # Gauss-Jordan on the normal equations
+        k = max(range(i, 3), key=lambda k: abs(m[k][i]))
+        m[i], m[k] = m[k], m[i]
+        if m[i][i] == 0:
+            return None
+        for k in range(3):
+            if k != i:
+                f = m[k][i] / m[i][i]
+                m[k] = [x - f * y for x, y in zip(m[k], m[i])]
+    return tuple(m[i][3] / m[i][i] for i in range(3))
+
+
+def speedup(r, cu, cp):
+    qs = r["scheme"] == "quasi_static"
+    su = (cu / r["user_s"] if qs else r["user_s"] / cu) if cu else None
+    sp = (cp / r["products"] if qs else r["products"] / cp) if cp else None
+    return su, sp
+
+
+def line_of(r):
+    return r.get("line", r["label"])
+
+
+def write_markdown(a, rows, ref, speedups, check=None, split=None):
     with open(os.path.join(a.out, "convergence.md"), "w") as f:
         f.write(f"# Accuracy against cost (study `{a.study}`)\n\n")
         f.write(f"Generated by `python3 tools/convergence-figure.py --db {a.db} --study {a.study} --out {a.out}` "
                 "from the database only. Reference: " + ref["label"] + f" (t_0.80 = {ref['time_to_080_s']:.6g} s, "
-                f"{ref['steps']} steps, wall {ref['wall_s']:.4g} s).\n\n")
+                f"{ref['steps']} steps, wall {ref['wall_s']:.4g} s, user {ref['user_s']:.4g} s).")
+        if check:
+            best = min((r["drho_max"] for r, _, _, _ in speedups), default=None)
+            f.write(f" Reference check: {check['label']} differs from it by {fmt(check['drho_max'], 3)} in density "
+                    f"(t_0.80 by {fmt(check['t80_rel_error'], 3)} relative)")
+            if best:
+                f.write(f"; the most accurate point of the equal-accuracy table is off by {fmt(best, 3)}, "
+                        f"{best / check['drho_max']:.3g}x that")
+            f.write(".")
+        f.write("\n\n")
         f.write("| run | status | max abs drho | t_0.80 rel. error | steps | assemblies | matrix products | wall s | user s |\n")
         f.write("|---|---|---|---|---|---|---|---|---|\n")
         for r in rows:
@@ -207,12 +309,35 @@ def write_markdown(a, rows, ref, speedups):
                     "quasi-static: the speed-up of the quasi-static scheme.\n\n")
             f.write("| point | max abs drho | other line | its user CPU s | its matrix products | "
                     "speed-up (CPU) | speed-up (products) |\n|---|---|---|---|---|---|---|\n")
+            ranges = {}
             for r, title, cu, cp in speedups:
-                qs = r["scheme"] == "quasi_static"
-                su = (cu / r["user_s"] if qs else r["user_s"] / cu) if cu else None
-                sp = (cp / r["products"] if qs else r["products"] / cp) if cp else None
+                su, sp = speedup(r, cu, cp)
                 f.write(f"| {r['label']} | {fmt(r['drho_max'], 3)} | {title} | {fmt(cu, 3)} | {fmt(cp, 3)} | "
                         f"{fmt(su, 3)} | {fmt(sp, 3)} |\n")
+                qs_line = title if r["scheme"] != "quasi_static" else line_of(r)
+                ex_line = line_of(r) if r["scheme"] != "quasi_static" else title
+                ranges.setdefault((qs_line, ex_line), []).append((r["drho_max"], su, sp))
+            f.write("\nSpeed-up ranges, per pair of lines (both directions of the table above):\n\n"
+                    "| quasi-static line | explicit line | max abs drho | speed-up (CPU) | speed-up (products) |\n"
+                    "|---|---|---|---|---|\n")
+            for (ql, el), v in ranges.items():
+                d = [x for x, _, _ in v]
+                u = [x for _, x, _ in v if x]
+                m = [x for _, _, x in v if x]
+                f.write(f"| {ql} | {el} | {fmt(min(d), 3)}–{fmt(max(d), 3)} | "
+                        f"{fmt(min(u), 3) if u else ''}–{fmt(max(u), 3) if u else ''} | "
+                        f"{fmt(min(m), 3) if m else ''}–{fmt(max(m), 3) if m else ''} |\n")
+        if split:
+            c0, ca, cb = split
+            f.write(f"\nCost split (least squares over the finished runs, user_s = c + a x assemblies + b x matrix "
+                    f"products): c = {c0:.3g} s per run, a = {ca * 1e3:.3g} ms per assembly, b = {cb * 1e3:.3g} ms "
+                    "per product.\n\n"
+                    "| run | user s | fitted s | of which assemblies | of which products |\n|---|---|---|---|---|\n")
+            for r in rows:
+                if r["ok"] and r["assemblies"] and r["products"] and r["user_s"]:
+                    sa, sb = ca * r["assemblies"], cb * r["products"]
+                    f.write(f"| {r['label']} | {fmt(r['user_s'], 3)} | {fmt(c0 + sa + sb, 3)} | {fmt(sa, 3)} | "
+                            f"{fmt(sb, 3)} |\n")
 
 
 def draw(a, rows, groups, ref_label):

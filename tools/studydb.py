@@ -39,7 +39,7 @@ def study_runs(con, study):
                   r.failure_message AS run_failure_message, r.params, r.axes, r.wall_s AS run_wall_s,
                   s.status AS summary_status, s.time_to_070_s, s.time_to_080_s, s.final_density, s.final_time_s,
                   s.steps, s.failure_class, s.failure_message, s.stop_reason,
-                  s.law_evaluations, s.cg_iterations_total,
+                  s.law_evaluations, s.cg_iterations_total, s.solves, s.rejected_steps,
                   p.wall_s, p.user_s, p.sys_s
              FROM runs r LEFT JOIN summaries s USING (run_id) LEFT JOIN provenance p USING (run_id)
             WHERE r.study = ? ORDER BY r.ordinal""", (study,)).fetchall()
@@ -96,6 +96,17 @@ def interpolate(points, t):
     """Linear interpolation of [(t, y)] (ascending t) at t; None outside the range."""
     if not points or t < points[0][0] or t > points[-1][0]:
         return None
+    lo = bracket(points, t)
+    hi = min(lo + 1, len(points) - 1)
+    (t0, y0), (t1, y1) = points[lo], points[hi]
+    if t1 == t0:
+        return y1
+    return y0 + (y1 - y0) * (t - t0) / (t1 - t0)
+
+
+def bracket(points, t):
+    """The index lo of [(t, y)] (ascending t) with points[lo][0] <= t < points[lo + 1][0] (clipped to
+    the first and the second-to-last)."""
     lo, hi = 0, len(points) - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
@@ -103,10 +114,7 @@ def interpolate(points, t):
             lo = mid
         else:
             hi = mid
-    (t0, y0), (t1, y1) = points[lo], points[hi]
-    if t1 == t0:
-        return y1
-    return y0 + (y1 - y0) * (t - t0) / (t1 - t0)
+    return lo
 
 
 def finite(x):
