@@ -26,8 +26,9 @@ error_tolerance swept; explicit: max_step_strain swept) against every step line 
 log-log interpolated. Cost split: user_s = a x assemblies + b x matrix products, least squares
 over the finished runs, as an estimate of where each scheme's time goes.
 Writes OUT/convergence.csv, OUT/convergence.md and OUT/accuracy-cost.png (gnuplot, three panels:
-drho_max against wall time, user CPU time and matrix products; a line per scheme and swept parameter;
-failed runs marked at the top of each panel with their failure class).
+drho_max against wall time, user CPU time and matrix products; a line per step line (the step or
+the error tolerance swept), other points single; failed runs marked at the top of each panel with
+their failure class).
 """
 import csv
 import math
@@ -213,7 +214,7 @@ def main():
     speedups = equal_accuracy(groups)
     check = reference_check(rows, ref)
     write_markdown(a, rows, ref, speedups, check, cost_split(rows))
-    draw(a, rows, groups, ref["label"])
+    draw(a, rows, [g for g in groups if g[1] in STEP], ref["label"])
     print(open(os.path.join(a.out, "convergence.md")).read())
 
 
@@ -251,8 +252,8 @@ def equal_accuracy(groups):
 
 def cost_split(rows):
     """Least-squares (c, a, b) of user_s = c + a x assemblies + b x matrix products over the finished
-    runs (c: the per-run overhead; None with fewer than 4 runs)."""
-    pts = [(1.0, r["assemblies"], r["products"], r["user_s"]) for r in rows
+    runs, in relative residuals (c: the per-run overhead; None with fewer than 4 runs)."""
+    pts = [(1.0 / r["user_s"], r["assemblies"] / r["user_s"], r["products"] / r["user_s"], 1.0) for r in rows
            if r["ok"] and r["assemblies"] and r["products"] and r["user_s"]]
     if len(pts) < 4:
         return None
@@ -329,7 +330,7 @@ def write_markdown(a, rows, ref, speedups, check=None, split=None):
                         f"{fmt(min(m), 3) if m else ''}–{fmt(max(m), 3) if m else ''} |\n")
         if split:
             c0, ca, cb = split
-            f.write(f"\nCost split (least squares over the finished runs, user_s = c + a x assemblies + b x matrix "
+            f.write(f"\nCost split (least squares in relative residuals over the finished runs, user_s = c + a x assemblies + b x matrix "
                     f"products): c = {c0:.3g} s per run, a = {ca * 1e3:.3g} ms per assembly, b = {cb * 1e3:.3g} ms "
                     "per product.\n\n"
                     "| run | user s | fitted s | of which assemblies | of which products |\n|---|---|---|---|---|\n")
@@ -393,6 +394,7 @@ set format y '10^{{%T}}'
 set ylabel 'max |rho - rho_{{ref}}|'
 set key bottom left font ',9'
 set yrange [1e-7:*]
+set offsets graph 0.02, graph 0.2, 0, 0
 set xlabel 'wall time per run (s, provenance)'
 plot {', '.join(plots_w)}
 set xlabel 'user CPU time per run (s, provenance)'
