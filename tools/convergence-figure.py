@@ -7,8 +7,9 @@
 Reference: the finished quasi-static run with the smallest error_tolerance (error-controlled
 steps; ties: the smallest cg_tolerance), or, without such runs, the smallest max_step_strain (ties:
 the smallest cg_tolerance, then Heun). Its check: the next-tightest finished run of the reference's
-line (same scheme settings but the step), whose max abs drho bounds the reference's own error from
-above when the error falls with the tolerance. For every other run of the study:
+line (same scheme settings but the step): its max abs drho is at least the reference's own error
+when the error halves or more from the check to the reference (with one sign). For every other
+run of the study:
   - drho_max: max |rho(t) - rho_ref(t)| over the samples of the run and of the reference within
     their common time range (each curve interpolated in time at the other's samples, cubic through
     four neighbouring samples; linear until issue 11);
@@ -23,8 +24,8 @@ above when the error falls with the tolerance. For every other run of the study:
       explicit: assemblies = steps + 1, products = steps (one b - K q per step).
 Equal accuracy: each point of a step line of one scheme (quasi-static: max_step_strain or
 error_tolerance swept; explicit: max_step_strain swept) against every step line of the other,
-log-log interpolated. Cost split: user_s = a x assemblies + b x matrix products, least squares
-over the finished runs, as an estimate of where each scheme's time goes.
+log-log interpolated. Cost split: user_s = c + a x assemblies + b x matrix products, least squares
+in relative residuals over the finished runs, as an estimate of where each scheme's time goes.
 Writes OUT/convergence.csv, OUT/convergence.md and OUT/accuracy-cost.png (gnuplot, three panels:
 drho_max against wall time, user CPU time and matrix products; a line per step line (the step or
 the error tolerance swept), other points single; failed runs marked at the top of each panel with
@@ -252,7 +253,7 @@ def equal_accuracy(groups):
 
 def cost_split(rows):
     """Least-squares (c, a, b) of user_s = c + a x assemblies + b x matrix products over the finished
-    runs, in relative residuals (c: the per-run overhead; None with fewer than 4 runs)."""
+    runs, in relative residuals (c: per run; None with fewer than 4 runs)."""
     pts = [(1.0 / r["user_s"], r["assemblies"] / r["user_s"], r["products"] / r["user_s"], 1.0) for r in rows
            if r["ok"] and r["assemblies"] and r["products"] and r["user_s"]]
     if len(pts) < 4:
