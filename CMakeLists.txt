@@ -49,11 +49,14 @@ if(SINTER_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
-if(SINTER_BUILD_FUZZ)
-  # clang ignores law_pass.cpp's "#pragma GCC target": give that file the ISA flags instead
-  # (the harnesses never run the law pass, so no CPU can trip over them).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  # clang ignores law_pass.cpp's "#pragma GCC target": give that file the ISA flags instead.
+  # The compiler may then use AVX-512 anywhere in that file, so a clang build runs the law pass
+  # only on a CPU with AVX-512 (the fuzz harnesses never run it; tools/tsan.sh checks the CPU).
   set_source_files_properties(solver/src/law_pass.cpp DIRECTORY solver
     PROPERTIES COMPILE_OPTIONS "-mavx512f;-mavx2;-mfma")
+endif()
+if(SINTER_BUILD_FUZZ)
   add_subdirectory(fuzz)
 endif()
 if(SINTER_BUILD_BENCH)

@@ -6,7 +6,8 @@ pkgs=(build-essential cmake git pkg-config libeigen3-dev nlohmann-json3-dev libs
       libbenchmark-dev gnuplot-nox valgrind
       libsuitesparse-dev libopenblas-dev  # CHOLMOD (the Cholesky preconditioner) and its BLAS
       evolver-nox python3  # evolver-nox, python3: tools/surfaces/ and its test
-      slurm-wlm munge)  # tests/slurm/one-node-cluster.sh: a real one-node SLURM cluster
+      slurm-wlm munge  # tests/slurm/one-node-cluster.sh: a real one-node SLURM cluster
+      clang libclang-rt-14-dev libomp-14-dev)  # tools/tsan.sh: TSan runtime, LLVM's libomp, Archer
 missing=()
 for p in "${pkgs[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
 if ((${#missing[@]})); then
