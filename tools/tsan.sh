@@ -15,11 +15,10 @@ fi
 [ -e "$archer" ] || { echo "tsan: $archer is missing (tools/install-deps.sh installs libomp-14-dev)"; exit 1; }
 cmake --preset tsan >/dev/null
 cmake --build --preset tsan
-# Archer must really be loaded: one short 2-thread test, and its announcement.
+# Archer must really be loaded (the preset's environment names it): one short 2-thread test,
+# and its announcement.
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
-OMP_TOOL_LIBRARIES=$archer ARCHER_OPTIONS=verbose=1 \
-  build/tsan/tests/test_neighbor_list --gtest_filter=NeighborList.EqualsBruteForceUnderAffineShrinkAndJitter \
-  >"$log" 2>&1 || { cat "$log"; exit 1; }
+ctest --preset tsan -V -R '^NeighborList\.EqualsBruteForce' >"$log" 2>&1 || { cat "$log"; exit 1; }
 grep -q "Archer detected OpenMP application with TSan" "$log" || { cat "$log"; echo "tsan: Archer did not load"; exit 1; }
 ctest --preset tsan -j2 "$@"
