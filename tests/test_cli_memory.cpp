@@ -1,17 +1,29 @@
-// Every `sinter` subcommand, with every option given, parses and fails cleanly under valgrind:
-// option storage must outlive CLI11's parse (a dangling option target once crashed `export`).
+// Every `sinter` subcommand, with every option given, parses and fails cleanly under valgrind
+// (under ASan itself in the asan preset, where valgrind cannot run the binary): option storage
+// must outlive CLI11's parse (a dangling option target once crashed `export`).
+#include <cstdlib>
+
 #include "test_campaign_util.hpp"
 
 using namespace sinter::campaign::testing;
 
 namespace {
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAsanBuild = true;
+#elif defined(__has_feature)
+constexpr bool kAsanBuild = __has_feature(address_sanitizer);
+#else
+constexpr bool kAsanBuild = false;
+#endif
+
 const char* kValgrind = "/usr/bin/valgrind";
 constexpr int kMemoryErrorExit = 99;
 
-Result run_under_valgrind(const std::vector<std::string>& args, const TempDir& t) {
+Result run_checked(const std::vector<std::string>& args, const TempDir& t) {
   std::vector<std::string> all{kValgrind, "-q", "--error-exitcode=" + std::to_string(kMemoryErrorExit),
                                SINTER_BINARY};
+  if (kAsanBuild) all = {SINTER_BINARY};  // the binary checks itself; exit code from ASAN_OPTIONS
   all.insert(all.end(), args.begin(), args.end());
   const std::string out = t.file("vg.out"), err = t.file("vg.err");
   int st = wait_status(spawn_program(all, out, err), 300);
@@ -25,7 +37,14 @@ Result run_under_valgrind(const std::vector<std::string>& args, const TempDir& t
 }  // namespace
 
 TEST(CliMemory, EverySubcommandParsesWithoutMemoryErrors) {
-  if (!fs::exists(kValgrind)) GTEST_SKIP() << "valgrind is not installed (tools/install-deps.sh installs it)";
+  if (kAsanBuild) {
+    // ASan and UBSan exit 1 by default, which is also sinter's exit for bad input.
+    const std::string code = "exitcode=" + std::to_string(kMemoryErrorExit);
+    ::setenv("ASAN_OPTIONS", code.c_str(), 1);
+    ::setenv("UBSAN_OPTIONS", (code + ":halt_on_error=1:print_stacktrace=1").c_str(), 1);
+  } else if (!fs::exists(kValgrind)) {
+    GTEST_SKIP() << "valgrind is not installed (tools/install-deps.sh installs it)";
+  }
   TempDir t("climem");
   // Files exist (so parsing gets past CLI11's file checks and every option is stored) but are junk.
   const std::string db = t.file("junk.db"), study = t.file("junk.json"), dir = t.file("d");
@@ -53,7 +72,7 @@ TEST(CliMemory, EverySubcommandParsesWithoutMemoryErrors) {
        t.file("c.ckpt"), "--threads", "1"},
   };
   for (const auto& args : commands) {
-    const Result r = run_under_valgrind(args, t);
+    const Result r = run_checked(args, t);
     std::string line;
     for (const auto& a : args) line += a + " ";
     EXPECT_NE(r.exit_code, kMemoryErrorExit) << "memory errors in `sinter " << line << "`:\n" << r.err;
