@@ -7,7 +7,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 archer=/usr/lib/llvm-14/lib/libarcher.so
-# A clang build compiles all of law_pass.cpp with AVX-512 (CMakeLists.txt).
+# A clang build compiles all of law_pass.cpp with AVX-512 (CMakeLists.txt). The preset also
+# turns off floating-point contraction: clang would fuse the baseline kernel's law (compiled
+# there with FMA) but not ContactLaw::evaluate in the tests, and LawPass.ZWeightTableEqualsEvaluate
+# asks for bitwise equality (g++ keeps the baseline kernel baseline).
 if ! grep -qw avx512f /proc/cpuinfo; then
   echo "tsan: SKIPPED: this CPU has no AVX-512, which a clang build of the law pass needs"
   exit 0
