@@ -182,7 +182,8 @@ struct Simulation::Impl {
   SolveReport last_solve;
   std::chrono::steady_clock::time_point wall_start = std::chrono::steady_clock::now();
 
-  double density() const { return volume_solid / (box * box * box); }
+  double density() const { return density_in_box(box); }
+  double density_in_box(double L) const { return volume_solid / (L * L * L); }
   double wall_now() const {
     return wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   }
@@ -589,7 +590,7 @@ struct Simulation::Impl {
         advance(x, box, 0.5 * (q + q2), dt, x1, L1);
         // Early sampling: the cap in cap_dt is an estimate from the start velocities; a step
         // that still rose the density by more than 1.5 sample intervals is redone shorter.
-        const double rise = volume_solid / (L1 * L1 * L1) - density();
+        const double rise = density_in_box(L1) - density();
         if (early_sampling() && rise > kEarlyOvershoot * params.output.early_every_density &&
             attempt < kMaxRejections) {
           ++rejected_steps;
