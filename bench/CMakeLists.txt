@@ -8,3 +8,5 @@ endforeach()
 # The smoothed aggregation prototype lives here: measured, it lost to block-Jacobi (benchmarks 13).
 add_executable(precond_probe precond_probe.cpp aggregation_preconditioner.cpp)
 target_link_libraries(precond_probe PRIVATE sinter_solver)
+add_executable(cg_probe cg_probe.cpp)
+target_link_libraries(cg_probe PRIVATE sinter_solver)

@@ -7,6 +7,8 @@
 #include <cstdlib>
 #include <string>
 
+#include <Eigen/IterativeLinearSolvers>
+
 #include "aggregation_preconditioner.hpp"
 #include "sinter/cholesky_preconditioner.hpp"
 #include "sinter/configuration.hpp"
@@ -19,6 +21,22 @@
 using namespace sinter;
 using clk = std::chrono::steady_clock;
 static double since(clk::time_point t) { return std::chrono::duration<double>(clk::now() - t).count(); }
+
+// Eigen's incomplete Cholesky (Lin-More, fill p per column, diagonal scaling, shift on failure)
+// of the particle block, as a ParticlePreconditioner.
+struct IncompleteCholeskyPc : ParticlePreconditioner {
+  Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::NaturalOrdering<int>> ic;
+  long n = 0;
+  bool ok = false;
+  mutable Eigen::VectorXd rhs, sol;
+  bool ready() const override { return ok; }
+  long dofs() const override { return n; }
+  void solve(const double* r, double* z) const override {
+    rhs = Eigen::Map<const Eigen::VectorXd>(r, n);
+    sol = ic.solve(rhs);
+    Eigen::Map<Eigen::VectorXd>(z, n) = sol;
+  }
+};
 
 int main(int argc, char** argv) {
   if (argc < 2) return std::fprintf(stderr, "usage: precond_probe PACKING [tol] [threads] [methods]\n"), 2;
@@ -73,6 +91,35 @@ int main(int argc, char** argv) {
                 ok, o.smooth_prolongator, o.smoothing_sweeps, o.coarse_strength, dofs.c_str(),
                 s.operator_complexity, s.setup_s, r.iterations, r.residual, sol_s);
     if (ref.size()) std::printf("max |q_amg - q_bj| / max |q_bj| = %.2e\n", (q - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff());
+  }
+  if (methods.find("dilu") != std::string::npos) {
+    auto t0 = clk::now();
+    sys.assemble_preconditioner(Preconditioner::incomplete_cholesky);
+    const double setup_s = since(t0);
+    Eigen::VectorXd q;
+    t0 = clk::now();
+    const SolveReport r = solve(sys, q, tol, 100000);
+    std::printf("block_incomplete ranges of %d fallback_rows %ld setup_s %.3f iterations %d residual %.2e solve_s %.3f\n",
+                sys.ic_range, sys.ic_fallback_rows, setup_s, r.iterations, r.residual, since(t0));
+    if (ref.size()) std::printf("max |q_ic - q_bj| / max |q_bj| = %.2e\n", (q - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff());
+    sys.assemble_preconditioner(Preconditioner::block_jacobi);
+  }
+  if (methods.find("eic") != std::string::npos) {
+    IncompleteCholeskyPc pc;
+    Eigen::SparseMatrix<double> K;
+    auto t0 = clk::now();
+    sys.particle_block(K);
+    std::printf("particle_block_s %.3f\n", since(t0));
+    pc.n = K.rows();
+    if (const char* e = std::getenv("IC_SHIFT")) pc.ic.setInitialShift(std::atof(e));
+    pc.ic.compute(K);
+    pc.ok = pc.ic.info() == Eigen::Success;
+    const double setup_s = since(t0);
+    Eigen::VectorXd q;
+    t0 = clk::now();
+    const SolveReport r = solve(sys, q, tol, 100000, &pc);
+    std::printf("incomplete_cholesky ok %d setup_s %.3f iterations %d residual %.2e solve_s %.3f\n", pc.ok,
+                setup_s, r.iterations, r.residual, since(t0));
   }
   if (methods.find("chol") != std::string::npos) {
     CholeskyPreconditioner chol;

@@ -236,6 +236,70 @@ TEST(BlockInverse, StiffContactOfAOneContactParticleIsRegularWithDrag) {
   }
 }
 
+// The block incomplete factorisation against its dense definition: D~_i = K_ii - sum over
+// lower partners o in i's range of K_io D~_o^-1 K_oi, M = (D~ + L) D~^-1 (D~ + L^T) with L the
+// strict lower particle blocks of K within each range, the box on its diagonal. Built from the
+// dense reference K (reference::assemble), applied to random vectors: relative 1e-9 (each pivot
+// is well conditioned at drag 1e-3; the dense inverse and the sweeps round differently).
+TEST(IncompleteCholesky, EqualsItsDenseDefinition) {
+  for (int range : {1 << 30, 30}) {  // one range; three ranges of 80 particles
+    Assembled a = assemble_packing(80, 1e-3, 11);
+    a.sys.ic_range = range;
+    a.sys.assemble_preconditioner(Preconditioner::incomplete_cholesky);
+    ASSERT_EQ(a.sys.singular_particle, -1);
+    ASSERT_EQ(a.sys.ic_fallback_rows, 0);
+    const int n = a.sys.particles();
+    const Eigen::MatrixXd& K = a.ref.K;
+    std::vector<Mat6> dt(n);
+    Eigen::MatrixXd L = Eigen::MatrixXd::Zero(6 * n, 6 * n), Dt = L;
+    for (int i = 0; i < n; ++i) {
+      Mat6 S = K.block<6, 6>(6 * i, 6 * i);
+      for (int o = (i / range) * range; o < i; ++o) {
+        const Mat6 Kio = K.block<6, 6>(6 * i, 6 * o);
+        if (Kio.isZero(0)) continue;
+        L.block<6, 6>(6 * i, 6 * o) = Kio;
+        S -= Kio * dt[o].inverse() * Kio.transpose();
+      }
+      dt[i] = S;
+      Dt.block<6, 6>(6 * i, 6 * i) = S;
+    }
+    const Eigen::MatrixXd M = (Dt + L) * Dt.inverse() * (Dt + L).transpose();
+    const Eigen::LDLT<Eigen::MatrixXd> Minv(M);
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> g(0, 1);
+    for (int t = 0; t < 3; ++t) {
+      Eigen::VectorXd r(a.sys.dofs()), z(a.sys.dofs());
+      for (Eigen::Index k = 0; k < r.size(); ++k) r[k] = g(rng);
+      a.sys.precondition(r.data(), z.data());
+      const Eigen::VectorXd zref = Minv.solve(r.head(6 * n));
+      EXPECT_LE((z.head(6 * n) - zref).norm(), 1e-9 * zref.norm()) << "range " << range << " vector " << t;
+      // The box keeps its diagonal (the reference sums K_bb in another order: relative 1e-12).
+      EXPECT_NEAR(z[6 * n], r[6 * n] / K(6 * n, 6 * n), 1e-12 * std::abs(r[6 * n] / K(6 * n, 6 * n)));
+    }
+  }
+}
+
+// CG with the incomplete factorisation reaches the block-Jacobi solution (both at relative
+// residual 1e-11; drag 1e-3 bounds the condition number, so the solutions agree to 1e-7 of the
+// largest velocity), in fewer iterations; and the preconditioner, hence the solve, is the same
+// bit for bit on one thread and two.
+TEST(IncompleteCholesky, SolvesToTheBlockJacobiSolutionAndIsThreadIndependent) {
+  Assembled a = assemble_packing(120, 1e-3, 13);
+  a.sys.ic_range = 50;
+  Eigen::VectorXd q_bj, q_ic, q_ic2;
+  const SolveReport bj = solve(a.sys, q_bj, 1e-11, 100000);
+  a.sys.assemble_preconditioner(Preconditioner::incomplete_cholesky);
+  const SolveReport ic = solve(a.sys, q_ic, 1e-11, 100000);
+  ASSERT_TRUE(bj.converged && ic.converged);
+  EXPECT_LE((q_ic - q_bj).cwiseAbs().maxCoeff(), 1e-7 * q_bj.cwiseAbs().maxCoeff());
+  EXPECT_LT(ic.iterations, bj.iterations);
+  a.sys.threads = 2;
+  a.sys.assemble_preconditioner(Preconditioner::incomplete_cholesky);
+  const SolveReport ic2 = solve(a.sys, q_ic2, 1e-11, 100000);
+  EXPECT_EQ(ic2.iterations, ic.iterations);
+  EXPECT_EQ(q_ic2, q_ic);
+}
+
 TEST(LawPass, ZWeightTableEqualsEvaluate) {
   // The law pass takes (Z, w) from a per-step table by z_i + z_j: rows must equal a direct
   // ContactLaw::evaluate bit for bit (same operations), for each contact_z option.

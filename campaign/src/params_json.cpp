@@ -34,7 +34,8 @@ const std::initializer_list<std::pair<const char*, Integrator>> kIntegrators{
 const std::initializer_list<std::pair<const char*, StepControl>> kStepControl{
     {"error", StepControl::error}, {"strain", StepControl::strain}};
 const std::initializer_list<std::pair<const char*, Preconditioner>> kPreconditioners{
-    {"block_jacobi", Preconditioner::block_jacobi}, {"cholesky", Preconditioner::cholesky}};
+    {"block_jacobi", Preconditioner::block_jacobi}, {"cholesky", Preconditioner::cholesky},
+    {"incomplete_cholesky", Preconditioner::incomplete_cholesky}};
 const std::initializer_list<std::pair<const char*, MassScaling>> kMassScaling{
     {"adaptive", MassScaling::adaptive}, {"density", MassScaling::density}};
 const std::initializer_list<std::pair<const char*, SizeDistribution>> kDistributions{

@@ -217,6 +217,8 @@ void QuasiStaticSystem::assemble_incidence_rhs(const std::vector<double>& radius
 }
 
 void QuasiStaticSystem::assemble_preconditioner(Preconditioner pc) {
+  ic_ = pc == Preconditioner::incomplete_cholesky;
+  if (ic_) dinv_.resize(n_);
   pinv_.resize(n_);
   singular_particle = -1;
   std::vector<int> sing(threads, -1);
@@ -260,6 +262,7 @@ void QuasiStaticSystem::assemble_preconditioner(Preconditioner pc) {
       A << du + u00, u01, u02, u01, du + u11, u12, u02, u12, du + u22;
       C << 0, -cz, cy, cz, 0, -cx, -cy, cx, 0;
       D << dw - w00, -w01, -w02, -w01, dw - w11, -w12, -w02, -w12, dw - w22;
+      if (ic_) dinv_[i] << A, C, C.transpose(), D;  // K_ii, modified by factor_incomplete
       if (!detail::invert_spd_block(A, C, D, P, detail::block_pivot_floor(A, D, drag, drag * r2_[i]))) {
         if (sing[tid] < 0) sing[tid] = static_cast<int>(i);
         P.setZero();
@@ -268,6 +271,109 @@ void QuasiStaticSystem::assemble_preconditioner(Preconditioner pc) {
   }
   for (int t = 0; t < threads; ++t)
     if (sing[t] >= 0) { singular_particle = sing[t]; break; }
+  if (ic_) factor_incomplete();
+}
+
+namespace {
+// One side of a contact row: B y = s u + a (n x w) on that particle's (u, w); B^T f = [s f; a (f x n)].
+struct RowSide {
+  double s, a;
+};
+inline RowSide row_side(const ContactRow& r, bool jside) { return jside ? RowSide{1, r.aj} : RowSide{-1, r.ai}; }
+inline Eigen::Matrix<double, 6, 3> row_side_transpose(const ContactRow& r, RowSide sd) {
+  Eigen::Matrix<double, 6, 3> bt;
+  bt.topRows<3>() = sd.s * Eigen::Matrix3d::Identity();
+  bt.bottomRows<3>() << 0, r.nz, -r.ny, -r.nz, 0, r.nx, r.ny, -r.nx, 0;  // -[n]x, times a below
+  bt.bottomRows<3>() *= sd.a;
+  return bt;
+}
+// acc += B_i^T D B_o y_o: the coupling block K_io of contact r applied to y_o.
+inline void add_coupling(const ContactRow& r, RowSide si, RowSide so, const double* y, double* acc) {
+  const double vx = so.s * y[0] + so.a * (r.ny * y[5] - r.nz * y[4]);
+  const double vy = so.s * y[1] + so.a * (r.nz * y[3] - r.nx * y[5]);
+  const double vz = so.s * y[2] + so.a * (r.nx * y[4] - r.ny * y[3]);
+  const double dn = (r.eta_n - r.eta_t) * (vx * r.nx + vy * r.ny + vz * r.nz);
+  const double fx = r.eta_t * vx + dn * r.nx, fy = r.eta_t * vy + dn * r.ny, fz = r.eta_t * vz + dn * r.nz;
+  acc[0] += si.s * fx;
+  acc[1] += si.s * fy;
+  acc[2] += si.s * fz;
+  acc[3] += si.a * (fy * r.nz - fz * r.ny);
+  acc[4] += si.a * (fz * r.nx - fx * r.nz);
+  acc[5] += si.a * (fx * r.ny - fy * r.nx);
+}
+}  // namespace
+
+// D~_i = K_ii - sum over lower partners o in i's range of K_io D~_o^-1 K_oi, one term per contact
+// (a pair met twice, through two images, adds no cross term: any positive definite D~ gives a
+// valid preconditioner). A pivot that is not positive definite keeps K_ii (block-Jacobi there).
+void QuasiStaticSystem::factor_incomplete() {
+  const long ranges = (n_ + ic_range - 1) / ic_range;
+  std::vector<long> fallback(ranges, 0);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (long g = 0; g < ranges; ++g) {
+    const int r0 = static_cast<int>(g * ic_range), r1 = std::min(n_, r0 + ic_range);
+    for (int i = r0; i < r1; ++i) {
+      Eigen::Matrix<double, 6, 6> S = dinv_[i];
+      for (int k = inc_start_[i]; k < inc_start_[i + 1]; ++k) {
+        const ContactRow& r = rows_[inc_[k] & 0x7fffffff];
+        const bool jside = inc_[k] < 0;
+        const int o = jside ? r.i : r.j;
+        if (o >= i || o < r0) continue;
+        const Eigen::Matrix<double, 6, 3> bi = row_side_transpose(r, row_side(r, jside));
+        const Eigen::Matrix<double, 6, 3> bo = row_side_transpose(r, row_side(r, !jside));
+        const Eigen::Vector3d n(r.nx, r.ny, r.nz);
+        const Eigen::Matrix3d Dm = r.eta_t * Eigen::Matrix3d::Identity() + (r.eta_n - r.eta_t) * n * n.transpose();
+        const Eigen::Matrix3d T = Dm * (bo.transpose() * dinv_[o] * bo) * Dm;
+        S.noalias() -= bi * T * bi.transpose();
+      }
+      const Eigen::Matrix3d A = S.topLeftCorner<3, 3>(), C = S.topRightCorner<3, 3>(), D = S.bottomRightCorner<3, 3>();
+      if (!detail::invert_spd_block(A, C, D, dinv_[i], detail::block_pivot_floor(A, D, drag, drag * r2_[i]))) {
+        dinv_[i] = pinv_[i];
+        ++fallback[g];
+      }
+    }
+  }
+  ic_fallback_rows = 0;
+  for (long f : fallback) ic_fallback_rows += f;
+}
+
+// z = P^-1 r with P = (D~ + L) D~^-1 (D~ + L^T) per range: forward y_i = D~_i^-1 (r_i - sum_{o<i}
+// K_io y_o), then backward z_i = y_i - D~_i^-1 sum_{o>i} K_io z_o (y held in z).
+void QuasiStaticSystem::precondition_incomplete(const double* r, double* z) const {
+  const long ranges = (n_ + ic_range - 1) / ic_range;
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (long g = 0; g < ranges; ++g) {
+    const int r0 = static_cast<int>(g * ic_range), r1 = std::min(n_, r0 + ic_range);
+    for (int i = r0; i < r1; ++i) {
+      Eigen::Matrix<double, 6, 1> acc = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(r + 6 * i);
+      for (int k = inc_start_[i]; k < inc_start_[i + 1]; ++k) {
+        const ContactRow& row = rows_[inc_[k] & 0x7fffffff];
+        const bool jside = inc_[k] < 0;
+        const int o = jside ? row.i : row.j;
+        if (o >= i || o < r0) continue;
+        RowSide si = row_side(row, jside);
+        si.s = -si.s, si.a = -si.a;  // subtract
+        add_coupling(row, si, row_side(row, !jside), z + 6 * o, acc.data());
+      }
+      Eigen::Map<Eigen::Matrix<double, 6, 1>>(z + 6 * i).noalias() = dinv_[i] * acc;
+    }
+  }
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (long g = 0; g < ranges; ++g) {
+    const int r0 = static_cast<int>(g * ic_range), r1 = std::min(n_, r0 + ic_range);
+    for (int i = r1 - 1; i >= r0; --i) {
+      Eigen::Matrix<double, 6, 1> acc = Eigen::Matrix<double, 6, 1>::Zero();
+      for (int k = inc_start_[i]; k < inc_start_[i + 1]; ++k) {
+        const ContactRow& row = rows_[inc_[k] & 0x7fffffff];
+        const bool jside = inc_[k] < 0;
+        const int o = jside ? row.i : row.j;
+        if (o <= i || o >= r1) continue;
+        add_coupling(row, row_side(row, jside), row_side(row, !jside), z + 6 * o, acc.data());
+      }
+      Eigen::Map<Eigen::Matrix<double, 6, 1>>(z + 6 * i).noalias() -= dinv_[i] * acc;
+    }
+  }
+  z[dofs() - 1] = pinv_box_ * r[dofs() - 1];  // the box keeps its diagonal (as with Cholesky)
 }
 
 void QuasiStaticSystem::apply(const double* q, double* y) const {
@@ -333,6 +439,7 @@ void QuasiStaticSystem::apply(const double* q, double* y) const {
 }
 
 void QuasiStaticSystem::precondition(const double* r, double* z) const {
+  if (ic_) return precondition_incomplete(r, z);
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (long i = 0; i < n_; ++i) {
     Eigen::Map<const Eigen::Matrix<double, 6, 1>> ri(r + 6 * i);

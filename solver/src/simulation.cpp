@@ -254,8 +254,10 @@ struct Simulation::Impl {
     for (const auto& c : cs) ++zs[c.i], ++zs[c.j];
     const double mean_z = n ? 2.0 * cs.size() / n : 0;
     const ContactLaw law = ContactLaw::at(params.material, params.model, *tables, program.at(ts), mean_z);
-    s.assemble(cs, r, zs, law, L * L * L, params.applied_pressure_Pa, drag_rel, Preconditioner::block_jacobi,
-               threads);
+    const Preconditioner own = params.quasi_static.preconditioner == Preconditioner::incomplete_cholesky
+                                   ? Preconditioner::incomplete_cholesky
+                                   : Preconditioner::block_jacobi;  // cholesky: the fallback's
+    s.assemble(cs, r, zs, law, L * L * L, params.applied_pressure_Pa, drag_rel, own, threads);
   }
 
   bool assemble_at(const std::vector<Vec3>& xs, double L, double ts, double drag_rel) {

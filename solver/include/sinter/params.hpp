@@ -53,7 +53,10 @@ enum class Integrator { euler, heun };
 enum class StepControl { error, strain };
 // CG preconditioner: the 6x6 diagonal blocks (matrix-free, the reference), their diagonal, or a
 // sparse Cholesky factor of the particle block reused over steps (quasi_static.hpp).
-enum class Preconditioner { block_jacobi, jacobi, cholesky };
+// incomplete_cholesky: block incomplete factorisation K ~ (D~ + L) D~^-1 (D~ + L^T) on the
+// contact pattern (L: K's strict lower particle blocks, D~: the modified 6x6 diagonal), over
+// fixed particle ranges (the same preconditioner for any thread count).
+enum class Preconditioner { block_jacobi, jacobi, cholesky, incomplete_cholesky };
 
 struct QuasiStaticOptions {
   StepControl step_control = StepControl::error;

@@ -3,7 +3,8 @@
 //   Phi = 1/2 sum_c (eta_n v_n^2 + eta_t |v_t|^2) + sum_c F_a v_n + 3 V p edot
 // over q = (u_0, omega_0, ..., u_{N-1}, omega_{N-1}, edot): K q = b with K sparse symmetric PSD.
 // K is applied matrix-free (contact pass + per-particle gather, race-free and deterministic for
-// any thread count); the preconditioner is block-Jacobi (6x6 per particle) or plain Jacobi.
+// any thread count); the preconditioner is block-Jacobi (6x6 per particle), plain Jacobi or the
+// block incomplete factorisation on the contact pattern (incomplete_cholesky).
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <array>
@@ -65,6 +66,12 @@ class QuasiStaticSystem {
   long out_of_range = 0;       // law evaluations outside the trusted table range (this assembly)
   double mean_eta_n = 0, drag = 0, drag_box = 0;
   int singular_particle = -1;  // first particle whose preconditioner block is not invertible
+  // incomplete_cholesky: rows whose modified pivot was not positive definite and kept K's own
+  // diagonal block instead (this assembly).
+  long ic_fallback_rows = 0;
+  // incomplete_cholesky: particles per independent range (couplings across ranges are dropped,
+  // so ranges can be factorised and solved in parallel, the same for any thread count).
+  int ic_range = 32768;
   int threads = 1;
   LawKernel law_kernel = LawKernel::automatic;
 
@@ -75,6 +82,10 @@ class QuasiStaticSystem {
   std::vector<int> inc_start_, inc_;     // per-particle incidence: contact index, sign bit = j side
   std::vector<double> r2_;               // radius squared (rotational drag)
   std::vector<Eigen::Matrix<double, 6, 6>> pinv_;  // inverted diagonal blocks
+  std::vector<Eigen::Matrix<double, 6, 6>> dinv_;  // incomplete_cholesky: inverted modified pivots
+  bool ic_ = false;
+  void factor_incomplete();
+  void precondition_incomplete(const double* r, double* z) const;
   double pinv_box_ = 0;
   double box_diag_ = 0, box_rhs_ = 0;
   std::vector<std::array<double, 2>> zw_;  // (Z, blend weight) by z_i + z_j
