@@ -169,6 +169,19 @@ TEST(ParamsJson, EarlySamplingKeysAreWrittenOnlyWhenOn) {
   EXPECT_NO_THROW(detail::validate_against_schema(out, "params.schema.json", "early"));
 }
 
+TEST(ParamsJson, StartRatesKeyIsWrittenOnlyWhenNotTheDefault) {
+  EXPECT_FALSE(to_json(SimulationParams{})["quasi_static"].contains("start_rates"));
+  const json in = json::parse(R"({"quasi_static": {"start_rates": "predicted"}})");
+  const SimulationParams p = simulation_params_from_json(in, "x");
+  EXPECT_EQ(p.quasi_static.start_rates, StartRates::predicted);
+  const json out = to_json(p);
+  EXPECT_EQ(out["quasi_static"]["start_rates"], "predicted");
+  EXPECT_EQ(to_json(simulation_params_from_json(out, "x")), out);
+  EXPECT_NO_THROW(detail::validate_against_schema(out, "params.schema.json", "start_rates"));
+  EXPECT_THROW(simulation_params_from_json(json::parse(R"({"quasi_static": {"start_rates": "guessed"}})"), "x"),
+               InputError);
+}
+
 TEST(ParamsJson, ResolvedFormsPassTheShippedSchema) {
   EXPECT_NO_THROW(detail::validate_against_schema(to_json(SimulationParams{}),
                                                   "params.schema.json", "defaults"));

@@ -3,8 +3,12 @@
 // rejected steps redone, and the options that cannot work together refused.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include "sinter/packing_generator.hpp"
 #include "sinter/simulation.hpp"
@@ -120,4 +124,53 @@ TEST(StepControl, EulerCannotEstimateItsError) {
   EXPECT_THROW(Simulation(loose_lognormal(), p), InputError);
   p.quasi_static.step_control = StepControl::strain;
   EXPECT_NO_THROW(Simulation(loose_lognormal(), p));
+}
+
+// start_rates: predicted. The start rates of a step are the last step's predictor rates: one
+// solve per trial instead of two per step, and the curve tracks the 10x tighter reference within
+// the default's stated accuracy (3e-4 in density and relative in the time to 0.75). A
+// checkpoint taken mid-run resumes to the same bytes.
+TEST(StepControl, PredictedStartRatesSolveOncePerTrialWithinTheStatedAccuracy) {
+  const Configuration c = loose_lognormal();
+  Simulation ref(c, params(0.1 * QuasiStaticOptions{}.error_tolerance));
+  ref.run({});
+  SimulationParams p = params(QuasiStaticOptions{}.error_tolerance);
+  p.quasi_static.start_rates = StartRates::predicted;
+  Simulation run(c, p);
+  run.run({});
+  ASSERT_EQ(run.summary().stop_reason, "density") << run.summary().failure_message;
+  // One solve at the first start, then one per trial (accepted or rejected).
+  EXPECT_EQ(run.summary().solves, 1 + run.summary().steps + run.summary().rejected_steps);
+  double worst = 0;
+  for (const Sample& s : run.samples())
+    if (s.t_s <= ref.samples().back().t_s) worst = std::max(worst, std::abs(s.density - density_at(ref.samples(), s.t_s)));
+  EXPECT_LE(worst, 3e-4);
+  const double t75 = run.summary().time_to_density_s[1], t75_ref = ref.summary().time_to_density_s[1];
+  EXPECT_LE(std::abs(t75 / t75_ref - 1), 3e-4);
+
+  const std::string ck = ::testing::TempDir() + "/predicted_start_rates_" + std::to_string(::getpid()) + ".ckpt";
+  Simulation first(c, p);
+  for (int k = 0; k < 7 && first.step(); ++k) {
+  }
+  first.save_checkpoint(ck);
+  Simulation resumed = Simulation::restore(ck, p);
+  resumed.run({});
+  std::remove(ck.c_str());
+  ASSERT_EQ(resumed.samples().size(), run.samples().size());
+  for (std::size_t k = 0; k < run.samples().size(); ++k) {
+    EXPECT_EQ(resumed.samples()[k].t_s, run.samples()[k].t_s) << "sample " << k;
+    EXPECT_EQ(resumed.samples()[k].density, run.samples()[k].density) << "sample " << k;
+  }
+}
+
+TEST(StepControl, PredictedStartRatesNeedErrorControl) {
+  SimulationParams p = params(QuasiStaticOptions{}.error_tolerance);
+  p.quasi_static.start_rates = StartRates::predicted;
+  p.quasi_static.step_control = StepControl::strain;
+  try {
+    Simulation sim(loose_lognormal(), p);
+    FAIL() << "predicted start rates accepted with strain step control";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("quasi_static.start_rates"), std::string::npos) << e.what();
+  }
 }

@@ -36,6 +36,8 @@ const std::initializer_list<std::pair<const char*, StepControl>> kStepControl{
 const std::initializer_list<std::pair<const char*, Preconditioner>> kPreconditioners{
     {"block_jacobi", Preconditioner::block_jacobi}, {"cholesky", Preconditioner::cholesky},
     {"incomplete_cholesky", Preconditioner::incomplete_cholesky}};
+const std::initializer_list<std::pair<const char*, StartRates>> kStartRates{
+    {"solved", StartRates::solved}, {"predicted", StartRates::predicted}};
 const std::initializer_list<std::pair<const char*, MassScaling>> kMassScaling{
     {"adaptive", MassScaling::adaptive}, {"density", MassScaling::density}};
 const std::initializer_list<std::pair<const char*, SizeDistribution>> kDistributions{
@@ -149,6 +151,7 @@ void read_quasi_static(ObjectReader& r, QuasiStaticOptions& q) {
   r.enumeration("step_control", q.step_control, kStepControl);
   r.number("error_tolerance", q.error_tolerance, detail::kPositive);
   r.enumeration("preconditioner", q.preconditioner, kPreconditioners);
+  r.enumeration("start_rates", q.start_rates, kStartRates);
   r.number("max_step_strain", q.max_step_strain, kStrain);
   r.number("max_dT_per_step_K", q.max_dT_per_step_K, detail::kNonNegative);
   r.number("cg_tolerance", q.cg_tolerance, detail::kUnit);
@@ -275,7 +278,7 @@ json to_json(const SimulationParams& p) {
   const auto& m = p.material;
   const auto& o = p.model;
   const auto& q = p.quasi_static;
-  return {
+  json j = {
       {"material",
        {{"surface_energy_J_m2", m.surface_energy_J_m2},
         {"atomic_volume_m3", m.atomic_volume_m3},
@@ -320,6 +323,10 @@ json to_json(const SimulationParams& p) {
       {"threads", p.threads},
       {"neighbor_skin_fraction", p.neighbor_skin_fraction},
       {"sort_every_rebuilds", p.sort_every_rebuilds}};
+  // Written only when not the default: the parameters, and so the run ids, of every run without
+  // it stay what they were before the option existed.
+  if (q.start_rates != StartRates::solved) j["quasi_static"]["start_rates"] = enum_name(q.start_rates, kStartRates);
+  return j;
 }
 
 namespace {

@@ -15,9 +15,14 @@ std::unique_ptr<TimeScheme> make_quasi_static_scheme() { return std::make_unique
 
 bool Simulation::Impl::quasi_static_step() {
   ensure_list();
-  if (!evaluate(x, box, t, q)) return false;
-  if (!observe_and_continue()) return false;
   const QuasiStaticOptions& o = params.quasi_static;
+  if (o.step_control == StepControl::error && o.start_rates == StartRates::predicted && step_count > 0) {
+    // q holds the last step's predictor rates; the state is assembled for the observation only.
+    if (!assemble_at(x, box, t, o.background_drag)) return false;
+  } else if (!evaluate(x, box, t, q)) {
+    return false;
+  }
+  if (!observe_and_continue()) return false;
   if (o.step_control == StepControl::error) return error_controlled_step();
   const double dt = choose_dt(q, o.max_step_strain, o.max_dT_per_step_K, o.max_dt_s);
   if (!dt_ok(dt)) return false;

@@ -48,6 +48,7 @@ std::string params_fingerprint(const SimulationParams& p) {
   w.put(static_cast<int>(q.integrator));
   w.put(static_cast<int>(q.step_control));
   w.put(static_cast<int>(q.preconditioner));
+  if (q.start_rates != StartRates::solved) w.put_string("start_rates=predicted");  // hashed only when on
   const ExplicitOptions& e = p.explicit_scheme;
   w.put(static_cast<int>(e.mass_scaling));
   for (double v : {e.mass_scale, e.max_step_strain, e.fixed_dt_s, e.max_dT_per_step_K, e.max_dt_s,
@@ -106,6 +107,8 @@ void validate_params(const SimulationParams& p) {
   positive(e.inertia_ratio_limit, "explicit.inertia_ratio_limit");
   if (e.fixed_dt_s < 0) throw InputError("parameters: explicit.fixed_dt_s must be >= 0");
   if (e.background_drag < 0) throw InputError("parameters: explicit.background_drag must be >= 0");
+  if (p.quasi_static.start_rates == StartRates::predicted && p.quasi_static.step_control != StepControl::error)
+    throw InputError("parameters: quasi_static.start_rates 'predicted' needs step_control 'error'");
   if (p.stop.density <= 0 && p.stop.time_s <= 0 && p.stop.steps <= 0)
     throw InputError("parameters: no stop criterion (stop.density, stop.time_s or stop.steps)");
 }

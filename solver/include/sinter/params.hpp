@@ -58,6 +58,11 @@ enum class StepControl { error, strain };
 // fixed particle ranges (the same preconditioner for any thread count).
 enum class Preconditioner { block_jacobi, jacobi, cholesky, incomplete_cholesky };
 
+// Start-of-step rates under error control: solved at the start state, or the last step's
+// predictor rates (solved at the Euler-predicted state, O(dt^2) from the start state: Heun stays
+// second order) and one solve per step instead of two.
+enum class StartRates { solved, predicted };
+
 struct QuasiStaticOptions {
   StepControl step_control = StepControl::error;
   // error: accept a step when its local error (Heun - Euler: the RMS over contacts of the
@@ -76,6 +81,7 @@ struct QuasiStaticOptions {
   Integrator integrator = Integrator::heun;
   double max_dt_s = 60.0;             // absolute cap (a packing with no contact has no rate)
   Preconditioner preconditioner = Preconditioner::block_jacobi;
+  StartRates start_rates = StartRates::solved;
 };
 
 // Explicit scheme (MODEL.md section 7, "Newton's equations"): velocity Verlet with scaled masses.
