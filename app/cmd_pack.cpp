@@ -98,6 +98,10 @@ void register_pack(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--attraction-range", o->p.attraction_range, "Step-3 attraction range, fraction of r_i + r_j")
       ->capture_default_str();
+  cmd->add_option("--step3-dt", o->p.step3_dt, "Step-3 damped dynamics: time step (reduced units)")
+      ->capture_default_str();
+  cmd->add_option("--step3-damping", o->p.step3_damping, "Step-3 damped dynamics: viscous damping rate")
+      ->capture_default_str();
   cmd->add_option("--growth-envelope", o->p.growth_envelope, "Step-2 growth beyond full radii where unjammed")
       ->capture_default_str();
   cmd->add_option("--gap-envelope", o->p.gap_envelope,
