@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <map>
+#include <nlohmann/json.hpp>
 
 #include "sinter/campaign/shard.hpp"
 #include "sinter/campaign/study.hpp"
@@ -317,17 +318,25 @@ TEST(Shard, TerminatedShardResumesFromWhatItPublished) {
   auto second = run_sinter(args, t.path);
   EXPECT_NE(second.exit_code, 0);
   EXPECT_NE(second.err.find("another engine runs this shard here"), std::string::npos) << second.err;
-  // Stop once the running run has a checkpoint on this node (not after a fixed sleep: a fast
-  // machine may finish the run first).
+  // Stop once an unfinished run on this node has reported a sample past step 0 (not after a
+  // fixed sleep, nor at its first checkpoint: that one is written at step 0 before the first
+  // step, and under ASan the stop came before any later one). The checkpoint written at the stop
+  // then holds that sample, so the resumed attempt starts from a step > 0.
   const fs::path local_runs = node1 / "sinter-q-shard-000-of-001" / "shard-000-of-001.work" / "runs";
-  bool checkpointed = false;
-  for (int k = 0; k < 3000 && !checkpointed; ++k) {
+  bool past_step_0 = false;
+  for (int k = 0; k < 30000 && !past_step_0; ++k) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     std::error_code ec;
-    for (fs::directory_iterator it(local_runs, ec), end; !ec && it != end; it.increment(ec))
-      checkpointed = checkpointed || fs::exists(it->path() / "checkpoint");
+    for (fs::directory_iterator it(local_runs, ec), end; !ec && it != end; it.increment(ec)) {
+      const fs::path progress = it->path() / "progress.json";
+      if (fs::exists(it->path() / "result.json") || !fs::exists(progress)) continue;
+      try {  // written atomically, but it may be replaced between exists() and the read
+        past_step_0 = past_step_0 || nlohmann::json::parse(slurp(progress.string())).at("step").get<long>() > 0;
+      } catch (const std::exception&) {
+      }
+    }
   }
-  ASSERT_TRUE(checkpointed) << slurp(t.file("err1.txt"));
+  ASSERT_TRUE(past_step_0) << slurp(t.file("err1.txt"));
   kill(engine, SIGTERM);
   int st = wait_status(engine, 120);
   ASSERT_TRUE(WIFEXITED(st));
