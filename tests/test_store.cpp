@@ -350,6 +350,18 @@ TEST(Store, FinishingAClaimTakenOverRecordsNothing) {
   earlier.start_ticks -= 1;  // same pid and boot, another process: dead for take_over_dead
   auto run = packing_done_then_claim_run(s, "alpha", earlier);
   ASSERT_TRUE(run);
+  // Nor does any other write of an owner touch that claim, and it counts as another engine's.
+  s.db().exec("UPDATE task SET heartbeat_at = '2000-01-01T00:00:00Z' WHERE id = '" + run->id + "'");
+  s.heartbeat(me, {{run->id, 60.0, 0.7, 6.0}});
+  s.set_child(run->id, 4242, me);
+  s.release_for_missing_packing(*run, me);
+  EXPECT_EQ(scalar(s.db(), "SELECT count(*) FROM task WHERE id = '" + run->id + "' AND status = 'running' "
+                           "AND attempts = 1 AND heartbeat_at = '2000-01-01T00:00:00Z' AND "
+                           "progress_density IS NULL AND child_pid IS NULL"), 1);
+  EXPECT_EQ(scalar(s.db(), "SELECT count(*) FROM attempt WHERE task_id = '" + run->id + "'"), 1);
+  EXPECT_EQ(scalar(s.db(), "SELECT count(*) FROM task WHERE kind = 'packing' AND status = 'done'"), 1);
+  EXPECT_EQ(s.foreign_running("alpha", me), 1);
+  EXPECT_EQ(s.foreign_running("alpha", earlier), 0);
   EXPECT_EQ(s.take_over_dead(me), 1);
   auto mine = s.claim_next("alpha", me);
   ASSERT_TRUE(mine);

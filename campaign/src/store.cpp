@@ -618,6 +618,18 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
+
+// "The task (of table alias `task`) is owned by this engine", with parameters ?first to
+// ?first+2. The start time tells a reused pid apart, as in take_over_dead: a claim left by an
+// earlier process with this pid and boot id is not ours.
+std::string owned_by_me(const std::string& task, int first) {
+  return fmt::format("{0}.owner_pid = ?{1} AND {0}.owner_start_ticks = ?{2} AND {0}.owner_boot_id = ?{3}",
+                     task, first, first + 1, first + 2);
+}
+Statement& bind_owner(Statement& st, int first, const Owner& me) {
+  return st.bind(first, me.pid).bind(first + 1, static_cast<std::int64_t>(me.start_ticks))
+      .bind(first + 2, me.boot_id);
+}
 }  // namespace
 
 std::vector<Store::Expected> Store::expected_costs(const std::string& study) {
@@ -748,8 +760,8 @@ std::optional<ClaimedTask> Store::claim_next(const std::string& study, const Own
 
 void Store::set_child(const std::string& task_id, int child_pid, const Owner& me) {
   db_.write([&] {
-    db_.prepare("UPDATE task SET child_pid = ? WHERE id = ? AND owner_pid = ?")
-        .bind(1, child_pid).bind(2, task_id).bind(3, me.pid).run();
+    auto st = db_.prepare("UPDATE task SET child_pid = ?1 WHERE id = ?2 AND " + owned_by_me("task", 3));
+    bind_owner(st.bind(1, child_pid).bind(2, task_id), 3, me).run();
     db_.prepare("UPDATE attempt SET child_pid = ? WHERE task_id = ? AND ended_at IS NULL")
         .bind(1, child_pid).bind(2, task_id).run();
   });
@@ -757,14 +769,13 @@ void Store::set_child(const std::string& task_id, int child_pid, const Owner& me
 
 void Store::heartbeat(const Owner& me, const std::vector<Progress>& progress) {
   db_.write([&] {
-    db_.prepare(fmt::format("UPDATE task SET heartbeat_at = {} WHERE status = 'running' AND "
-                            "owner_pid = ? AND owner_boot_id = ?",
-                            kNow))
-        .bind(1, me.pid).bind(2, me.boot_id).run();
-    auto st = db_.prepare("UPDATE task SET progress_t_s = ?, progress_density = ?, "
-                          "progress_mean_z = ? WHERE id = ? AND owner_pid = ?");
+    auto beat = db_.prepare(fmt::format("UPDATE task SET heartbeat_at = {} WHERE status = 'running' AND {}",
+                                        kNow, owned_by_me("task", 1)));
+    bind_owner(beat, 1, me).run();
+    auto st = db_.prepare("UPDATE task SET progress_t_s = ?1, progress_density = ?2, "
+                          "progress_mean_z = ?3 WHERE id = ?4 AND " + owned_by_me("task", 5));
     for (const auto& p : progress)
-      st.bind(1, p.t_s).bind(2, p.density).bind(3, p.mean_z).bind(4, p.task_id).bind(5, me.pid).run();
+      bind_owner(st.bind(1, p.t_s).bind(2, p.density).bind(3, p.mean_z).bind(4, p.task_id), 5, me).run();
   });
 }
 
@@ -772,13 +783,10 @@ bool Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
                            const std::vector<Sample>* samples, const Summary* summary,
                            const ProvenanceInfo* prov, const std::string& artifact) {
   return db_.write([&] {
-    // Only the owner may close its claim (a takeover may have happened meanwhile). The start
-    // time tells a reused pid apart, as take_over_dead does.
-    auto own = db_.prepare("SELECT 1 FROM task WHERE id = ? AND status = 'running' AND owner_pid = ? "
-                           "AND owner_start_ticks = ? AND owner_boot_id = ?");
-    own.bind(1, t.id).bind(2, me.pid).bind(3, static_cast<std::int64_t>(me.start_ticks))
-        .bind(4, me.boot_id);
-    if (!own.step()) return false;
+    // Only the owner may close its claim (a takeover may have happened meanwhile).
+    auto own = db_.prepare("SELECT 1 FROM task WHERE id = ?1 AND status = 'running' AND " +
+                           owned_by_me("task", 2));
+    if (!bind_owner(own.bind(1, t.id), 2, me).step()) return false;
     own.reset();
     const bool failure = o.status == "failed" || o.status == "queued";
     db_.prepare(fmt::format(
@@ -872,13 +880,15 @@ bool Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
 
 void Store::release_for_missing_packing(const ClaimedTask& run, const Owner& me) {
   db_.write([&] {
+    // Only our own claim: a run taken over meanwhile keeps its attempt and its packing.
+    auto st = db_.prepare("UPDATE task SET status = 'queued', attempts = attempts - 1, owner_pid = NULL, "
+                          "owner_start_ticks = NULL, owner_boot_id = NULL, owner_host = NULL WHERE id = ?1 "
+                          "AND " + owned_by_me("task", 2));
+    bind_owner(st.bind(1, run.id), 2, me).run();
+    if (db_.changes() == 0) return;
+    db_.prepare("DELETE FROM attempt WHERE task_id = ? AND attempt = ?").bind(1, run.id).bind(2, run.attempt).run();
     db_.prepare("UPDATE task SET status = 'queued', artifact = NULL WHERE id = ? AND kind = 'packing'")
         .bind(1, run.packing_id).run();
-    db_.prepare("DELETE FROM attempt WHERE task_id = ? AND attempt = ?").bind(1, run.id).bind(2, run.attempt).run();
-    db_.prepare("UPDATE task SET status = 'queued', attempts = attempts - 1, owner_pid = NULL, "
-                "owner_start_ticks = NULL, owner_boot_id = NULL, owner_host = NULL WHERE id = ? "
-                "AND owner_pid = ?")
-        .bind(1, run.id).bind(2, me.pid).run();
   });
 }
 
@@ -918,10 +928,10 @@ long Store::foreign_running(const std::string& study, const Owner& me) {
   auto st = db_.prepare(
       "SELECT count(*) FROM member m JOIN task r ON r.id = m.run_id "
       "LEFT JOIN task p ON p.id = r.packing_id WHERE m.study = ?1 AND "
-      "((r.status = 'running' AND NOT (r.owner_pid = ?2 AND r.owner_boot_id = ?3)) OR "
+      "((r.status = 'running' AND NOT (" + owned_by_me("r", 2) + ")) OR "
       " (r.status IN ('queued','interrupted') AND p.status = 'running' AND "
-      "  NOT (p.owner_pid = ?2 AND p.owner_boot_id = ?3)))");
-  st.bind(1, study).bind(2, me.pid).bind(3, me.boot_id);
+      "  NOT (" + owned_by_me("p", 2) + ")))");
+  bind_owner(st.bind(1, study), 2, me);
   st.step();
   return static_cast<long>(st.int64(0));
 }
