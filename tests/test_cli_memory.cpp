@@ -38,10 +38,15 @@ Result run_checked(const std::vector<std::string>& args, const TempDir& t) {
 
 TEST(CliMemory, EverySubcommandParsesWithoutMemoryErrors) {
   if (kAsanBuild) {
-    // ASan and UBSan exit 1 by default, which is also sinter's exit for bad input.
+    // ASan and UBSan exit 1 by default, which is also sinter's exit for bad input. Appended, so
+    // that options given from outside (tools/asan.sh's log_path) still hold.
     const std::string code = "exitcode=" + std::to_string(kMemoryErrorExit);
-    ::setenv("ASAN_OPTIONS", code.c_str(), 1);
-    ::setenv("UBSAN_OPTIONS", (code + ":halt_on_error=1:print_stacktrace=1").c_str(), 1);
+    auto append = [](const char* name, const std::string& more) {
+      const char* given = std::getenv(name);
+      ::setenv(name, (given && *given ? std::string(given) + ":" + more : more).c_str(), 1);
+    };
+    append("ASAN_OPTIONS", code);
+    append("UBSAN_OPTIONS", code + ":halt_on_error=1:print_stacktrace=1");
   } else if (!fs::exists(kValgrind)) {
     GTEST_SKIP() << "valgrind is not installed (tools/install-deps.sh installs it)";
   }
