@@ -45,8 +45,8 @@ TEST(CliMemory, EverySubcommandParsesWithoutMemoryErrors) {
       const char* given = std::getenv(name);
       ::setenv(name, (given && *given ? std::string(given) + ":" + more : more).c_str(), 1);
     };
-    append("ASAN_OPTIONS", code);
-    append("UBSAN_OPTIONS", code + ":halt_on_error=1:print_stacktrace=1");
+    append("ASAN_OPTIONS", code + ":abort_on_error=0");
+    append("UBSAN_OPTIONS", code + ":halt_on_error=1:abort_on_error=0:print_stacktrace=1");
   } else if (!fs::exists(kValgrind)) {
     GTEST_SKIP() << "valgrind is not installed (tools/install-deps.sh installs it)";
   }
