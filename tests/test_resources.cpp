@@ -105,3 +105,31 @@ TEST(Resources, FileSizeLimitGivesTheResourceExitAndLeavesNoFile) {
   fs::remove(log);
   EXPECT_TRUE(fs::is_empty(t.path)) << "left behind: " << fs::directory_iterator(t.path)->path();
 }
+
+// Too many open files (`ulimit -n 4`: stdin, stdout and stderr leave one descriptor): the child
+// exits with the resource code and names the file it could not open, with nothing of the run
+// written; the same command without the limit then finishes the run.
+TEST(Resources, TooManyOpenFilesGivesTheResourceExit) {
+  TempDir t("resources");
+  write_text(t.file("p.json"), R"({"n_particles": 100, "density": 0.556, "target_z": 5, "seed": 3})");
+  const std::string packing = t.file("p.sinp");
+  ASSERT_EQ(run_sinter({"campaign", "make-packing", "--params", t.file("p.json"), "--out", packing}, t.path).exit_code, 0);
+  write_text(t.file("r.json"), R"({"stop": {"steps": 3}})");
+  const fs::path dir = t.path / "run";
+  const std::string run_one = std::string(SINTER_BINARY) + " campaign run-one --params " + t.file("r.json") +
+                              " --packing " + packing + " --dir " + dir.string() + " --threads 1";
+  const std::string log = t.file("stderr.txt");
+  const int st = wait_status(spawn_program({"/bin/sh", "-c", "ulimit -n 4 && exec " + run_one},
+                                           t.file("stdout.txt"), log));
+  const std::string err = slurp(log);
+  ASSERT_TRUE(WIFEXITED(st)) << "killed by signal " << WTERMSIG(st) << "\n" << err;
+  EXPECT_EQ(WEXITSTATUS(st), kExitResource) << err;
+  EXPECT_NE(err.find("out of a resource: " + t.path.string()), std::string::npos) << err;
+  EXPECT_NE(err.find("Too many open files"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(dir / "checkpoint"));
+  EXPECT_FALSE(fs::exists(dir / "result.json"));
+  const int again = wait_status(spawn_program({"/bin/sh", "-c", "exec " + run_one}, t.file("stdout.txt"), log));
+  ASSERT_TRUE(WIFEXITED(again));
+  EXPECT_EQ(WEXITSTATUS(again), 0) << slurp(log);
+  EXPECT_TRUE(fs::exists(dir / "result.json"));
+}
