@@ -3,6 +3,8 @@
 // campaign without --retry-failed.
 #include <fcntl.h>
 #include <sys/mount.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
@@ -106,7 +108,7 @@ TEST(Resources, FileSizeLimitGivesTheResourceExitAndLeavesNoFile) {
   EXPECT_TRUE(fs::is_empty(t.path)) << "left behind: " << fs::directory_iterator(t.path)->path();
 }
 
-// Too many open files (`ulimit -n 4`: stdin, stdout and stderr leave one descriptor): the child
+// Too many open files (RLIMIT_NOFILE 4: stdin, stdout and stderr leave one descriptor): the child
 // exits with the resource code and names the file it could not open, with nothing of the run
 // written; the same command without the limit then finishes the run.
 TEST(Resources, TooManyOpenFilesGivesTheResourceExit) {
@@ -116,11 +118,28 @@ TEST(Resources, TooManyOpenFilesGivesTheResourceExit) {
   ASSERT_EQ(run_sinter({"campaign", "make-packing", "--params", t.file("p.json"), "--out", packing}, t.path).exit_code, 0);
   write_text(t.file("r.json"), R"({"stop": {"steps": 3}})");
   const fs::path dir = t.path / "run";
-  const std::string run_one = std::string(SINTER_BINARY) + " campaign run-one --params " + t.file("r.json") +
-                              " --packing " + packing + " --dir " + dir.string() + " --threads 1";
+  std::vector<std::string> args{SINTER_BINARY, "campaign", "run-one", "--params", t.file("r.json"), "--packing",
+                                packing, "--dir", dir.string(), "--threads", "1"};
   const std::string log = t.file("stderr.txt");
-  const int st = wait_status(spawn_program({"/bin/sh", "-c", "ulimit -n 4 && exec " + run_one},
-                                           t.file("stdout.txt"), log));
+  const pid_t pid = fork();
+  if (pid == 0) {
+    // Exactly stdin, stdout and stderr open, whatever the test process holds.
+    if (!std::freopen("/dev/null", "r", stdin) || !std::freopen(t.file("stdout.txt").c_str(), "w", stdout) ||
+        !std::freopen(log.c_str(), "w", stderr))
+      _exit(126);
+    ::close_range(3, ~0U, 0);
+    // In an ASan build LeakSanitizer's check at exit needs descriptors too: off for this run.
+    const char* given = std::getenv("ASAN_OPTIONS");
+    ::setenv("ASAN_OPTIONS", (given && *given ? std::string(given) + ":" : std::string()).append("detect_leaks=0").c_str(), 1);
+    const rlimit four{4, 4};
+    if (::setrlimit(RLIMIT_NOFILE, &four) != 0) _exit(125);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    _exit(127);
+  }
+  const int st = wait_status(pid);
   const std::string err = slurp(log);
   ASSERT_TRUE(WIFEXITED(st)) << "killed by signal " << WTERMSIG(st) << "\n" << err;
   EXPECT_EQ(WEXITSTATUS(st), kExitResource) << err;
@@ -128,8 +147,8 @@ TEST(Resources, TooManyOpenFilesGivesTheResourceExit) {
   EXPECT_NE(err.find("Too many open files"), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(dir / "checkpoint"));
   EXPECT_FALSE(fs::exists(dir / "result.json"));
-  const int again = wait_status(spawn_program({"/bin/sh", "-c", "exec " + run_one}, t.file("stdout.txt"), log));
-  ASSERT_TRUE(WIFEXITED(again));
-  EXPECT_EQ(WEXITSTATUS(again), 0) << slurp(log);
+  args.erase(args.begin());
+  const Result again = run_sinter(args, t.path);
+  EXPECT_EQ(again.exit_code, 0) << again.err;
   EXPECT_TRUE(fs::exists(dir / "result.json"));
 }
