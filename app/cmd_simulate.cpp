@@ -16,7 +16,7 @@ namespace sinter::app {
 
 namespace {
 struct SimulateOptions {
-  std::string packing, params, out, checkpoint;
+  std::string packing, params, out, checkpoint, final_configuration;
   int threads = 0;
 };
 
@@ -28,6 +28,15 @@ void run_simulate(const SimulateOptions& o) {
   const std::filesystem::path out(o.out);
   if (out.has_parent_path() && !std::filesystem::is_directory(out.parent_path()))
     throw InputError(o.out + ": directory does not exist");
+  if (!o.final_configuration.empty()) {
+    // Checked before the run, so that a bad name does not cost a whole run (and writes nothing).
+    const std::filesystem::path fc(o.final_configuration);
+    if (fc.extension() != ".sinp" && fc.extension() != ".xyz")
+      throw InputError("--final-configuration " + o.final_configuration +
+                       ": the name must end in .sinp or .xyz (the format is chosen by it)");
+    if (fc.has_parent_path() && !std::filesystem::is_directory(fc.parent_path()))
+      throw InputError("--final-configuration " + o.final_configuration + ": directory does not exist");
+  }
   Simulation sim = (!o.checkpoint.empty() && std::filesystem::exists(o.checkpoint))
                        ? Simulation::restore(o.checkpoint, p)
                        : Simulation(packing, p);
@@ -43,6 +52,7 @@ void run_simulate(const SimulateOptions& o) {
   for (const Sample& s : sim.samples()) write_sample_csv_row(csv, s);
   write_file_atomic(o.out, csv.str());
   if (!o.checkpoint.empty()) sim.save_checkpoint(o.checkpoint);
+  if (!o.final_configuration.empty()) write_configuration(sim.configuration(), o.final_configuration);
   const Summary sum = sim.summary();
   std::fprintf(stderr, "stopped: %s; %ld steps; final density %.4f, Z %.3f, t %.1f s; "
                        "out-of-table fraction %.3g; %ld solves, %ld CG iterations, %ld rejected steps, "
@@ -62,6 +72,9 @@ void register_simulate(CLI::App& app) {
   cmd->add_option("--params", o->params, "parameters JSON (material, model, temperature, scheme, stop, output)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--out", o->out, "CSV of sampled observables")->required();
   cmd->add_option("--checkpoint", o->checkpoint, "continue from this checkpoint if it exists; save the final state there");
+  cmd->add_option("--final-configuration", o->final_configuration,
+                  "write the state at the end of the run (positions, radii, box) to this .sinp or .xyz "
+                  "file, e.g. at the stop density");
   cmd->add_option("--threads", o->threads, "OpenMP threads (overrides the parameters)");
   cmd->callback([o] { run_simulate(*o); });
 }

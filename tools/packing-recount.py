@@ -48,7 +48,8 @@ def read_sinp(path):
     return box, [xyz[3 * i:3 * i + 3] for i in range(n)], r, meta
 
 
-def recount(box, x, r, eta):
+def coordination(box, x, r, eta):
+    """Per-particle Z by the eta criterion (minimum image) and the largest overlap / smaller radius."""
     n = len(r)
     cut = eta * 2 * max(r)
     nc = max(1, int(box // cut))
@@ -79,6 +80,12 @@ def recount(box, x, r, eta):
                     z[j] += 1
                 if dist < rs:
                     maxov = max(maxov, (rs - dist) / min(r[i], r[j]))
+    return z, maxov
+
+
+def recount(box, x, r, eta):
+    z, maxov = coordination(box, x, r, eta)
+    n = len(r)
     hist = [0] * (max(z) + 1)
     for v in z:
         hist[v] += 1

@@ -16,7 +16,9 @@ variants of a replicate share its packing, so their ratio is paired).
   (e) the jump of Z before densification: Z when the density has risen by 0.005, minus the
       initial Z (mono Z0 = 4 against Z0 = 6);
   (f) variable-Z against constant-Z = 8: times and their ratio;
-  plus every run's out-of-range fraction, steps, CG iterations and wall time.
+  plus, per claim, the share of the contact-law evaluations of the runs it rests on that read a
+  table outside its trusted range (up to the density the claim reads, and over the whole runs),
+  and every run's out-of-range fraction, steps, CG iterations and wall time.
 """
 import math
 import os
@@ -80,6 +82,70 @@ def per_z0_rows(setups, run, cell, spec, nrep):
     return rows
 
 
+def oor_up_to(r, rho):
+    """A run's cumulative share of out-of-range law evaluations when its density reached rho (the
+    curves store the cumulative fraction per sample; linear between samples; the whole run's if
+    it stopped below rho)."""
+    pts = r["door"]
+    if not pts:
+        return None
+    if rho >= pts[-1][0]:
+        return r["oor"]
+    return studydb.interpolate(pts, max(rho, pts[0][0]))
+
+
+# Claim -> (the runs it rests on, the density up to which it reads them: a number, or an offset
+# from the run's green density as ("+", d)).
+CLAIM_BASIS = [
+    ("(a) lower Z0 retards densification", "variable Z, setups 1–4, Z0 = 4, 5, 6", ("1", "2", "3", "4"),
+     ("variable_z",), 0.80),
+    ("(b) mono faster than log-normal", "variable Z, setups 1–4, Z0 = 4, 5, 6", ("1", "2", "3", "4"),
+     ("variable_z",), 0.80),
+    ("(c) Z curves converge near 0.85", "variable Z, setups 1–4, Z0 = 4, 5, 6", ("1", "2", "3", "4"),
+     ("variable_z",), 0.90),
+    ("(d) early decrease of Z, log-normal", "variable Z, setups 2 and 4", ("2", "4"), ("variable_z",),
+     ("+", 0.01)),
+    ("(e) jump of Z before densification", "variable Z, setups 1–4", ("1", "2", "3", "4"), ("variable_z",),
+     ("+", 0.005)),
+    ("(f) variable Z against constant Z = 8, setup 2", "both variants, setup 2", ("2",),
+     ("variable_z", "constant_z8"), 0.80),
+]
+
+
+def extrapolated_law_table(run, setups):
+    """Per claim: the share of law evaluations outside the trusted table range in the runs it rests on."""
+    out = ["", "## Extrapolated law: the share of each claim's contact-law evaluations outside the trusted table range", "",
+           "Per run the solver counts the law evaluations that read a table outside its trusted range "
+           "(summaries: `out_of_range_fraction` of `law_evaluations`; curves: the same fraction, cumulative, "
+           "per sample). 'Up to the density read': each run's cumulative share when it reached the density "
+           "the claim reads (interpolated between samples), mean [min–max] over the runs. 'Whole runs': "
+           "all evaluations of those runs pooled (Σ out-of-range / Σ evaluations, to density 0.90).", "",
+           "| claim | runs it rests on | density read | share up to the density read: mean [min–max] | "
+           "the same, mean per setup | whole runs, pooled | runs |",
+           "|---|---|---|---|---|---|---|"]
+    for claim, basis, cs, variants, upto in CLAIM_BASIS:
+        rs = [r for s in cs if s in setups for z0 in Z0S for v in variants for r in run(s, z0, v)]
+        def share(r):
+            if isinstance(upto, tuple):
+                return oor_up_to(r, r["door"][0][0] + upto[1]) if r["door"] else None
+            return oor_up_to(r, upto)
+
+        read = f"green + {upto[1]}" if isinstance(upto, tuple) else f"{upto:.2f}"
+        per_setup = []
+        for s in cs:
+            m_s, _, n_s = stat([share(r) for r in rs if str(r["axes"].get("setup")) == s])
+            per_setup.append(f"{s}: {fmt(m_s, '.3f')}" if n_s else f"{s}: –")
+        shares = [x for x in map(share, rs) if studydb.finite(x)]
+        counted = [r for r in rs if studydb.finite(r["oor"]) and r["law_evals"]]
+        evals = sum(r["law_evals"] for r in counted)
+        pooled = sum(r["oor"] * r["law_evals"] for r in counted) / evals if evals else None
+        m, _, n = stat(shares)
+        cell = f"{fmt(m, '.3f')} [{fmt(min(shares), '.3f')}–{fmt(max(shares), '.3f')}]" if n else "–"
+        out.append(f"| {claim} | {basis} | {read} | {cell} | {'; '.join(per_setup)} | {fmt(pooled, '.3f')} | "
+                   f"{len(rs)} |")
+    return out
+
+
 def main():
     a, con, runs = studydb.load_study(__doc__, "paper")
     by = {}
@@ -88,9 +154,13 @@ def main():
         key = (str(ax.get("setup")), int(ax.get("z0")), ax.get("variant"))
         r["rep"] = int(ax.get("replicate", 0))
         s = con.execute("SELECT time_to_075_s, time_to_080_s, time_to_085_s, out_of_range_fraction, steps, "
-                        "cg_iterations_total FROM summaries WHERE run_id = ?", (r["run_id"],)).fetchone()
-        r["t075"], r["t080"], r["t085"], r["oor"], r["steps"], r["cg"] = (tuple(s) if s else (None,) * 6)
-        r["dz"] = studydb.curve(con, r["run_id"], "density, mean_z") if r["status"] == "done" else []
+                        "cg_iterations_total, law_evaluations FROM summaries WHERE run_id = ?",
+                        (r["run_id"],)).fetchone()
+        r["t075"], r["t080"], r["t085"], r["oor"], r["steps"], r["cg"], r["law_evals"] = (
+            tuple(s) if s else (None,) * 7)
+        done = r["status"] == "done"
+        r["dz"] = studydb.curve(con, r["run_id"], "density, mean_z") if done else []
+        r["door"] = studydb.curve(con, r["run_id"], "density, out_of_range_fraction") if done else []
         by.setdefault(key, []).append(r)
     setups = sorted({k[0] for k in by})
     nrep = max(len(v) for v in by.values()) if by else 0
@@ -168,6 +238,7 @@ def main():
                        f"{fmt_stat([r['t075'] for r in rc], '.1f', nrep)} | "
                        f"{fmt_stat([r['t080'] for r in rv], '.1f', nrep)} / "
                        f"{fmt_stat([r['t080'] for r in rc], '.1f', nrep)} | {fmt_stat(q, '.4f', nrep)} |")
+    out += extrapolated_law_table(run, setups)
     out += ["", "## Every run", "",
             "| setup | Z0 | variant | seed | status | final density | out-of-range fraction | steps | CG iterations | wall s |",
             "|---|---|---|---|---|---|---|---|---|---|"]
