@@ -128,12 +128,12 @@ def main():
             *key,
             'set label 20 "initial Z of the particle\\n(share of all particles)" at screen 0.01, 0.08 left font ",10"',
             "set multiplot layout 1,2 margins 0.01, 0.99, 0.17, 0.93 spacing 0.02 "
-            f"title \"{len(r0)} particles; slab of {len(members)} (centres within {a.slab:.2f} L of the mid-plane, seen along z), "
+            f"title \"{len(r0)} particles; a slab of {len(members)} (green centres in a layer {a.slab:.2f} L thick at mid-height, seen along z), "
             f"coloured by the initial coordination number\"",
             "unset xtics; unset ytics; unset border; unset key; set size ratio -1",
             f"set title \"{a.title_green}: density {rho0:.3f}, mean Z {mean_z0:.2f}, box {box0 * 1e6:.2f} µm\"",
             f"plot '{png0}' binary filetype=png with rgbimage",
-            f"set title \"{a.title_later}: density {rho1:.3f}, box {box1 * 1e6:.2f} µm (same particles, same scale)\"",
+            f"set title \"{a.title_later}: density {rho1:.3f}, box {box1 * 1e6:.2f} µm, same particles and scale\"",
             f"plot '{png1}' binary filetype=png with rgbimage",
             "unset multiplot",
         ]

@@ -131,7 +131,14 @@ def main():
             f"10 % slower to density 0.80). Setups and choices whose every seed reaches it:"]
     strong = [f"setup {s}, {labels[c]}" for s in setups for c in order
               if (rs := ratios(s, c)) and len(rs) == nrep and min(rs.values()) >= STRONG]
-    out.append("- " + ("; ".join(strong) if strong else "none reaches it."))
+    incomplete = [1 for s in setups for c in order if (s, c) in cells and len(ratios(s, c)) < nrep]
+    out.append("- " + ("; ".join(strong) if strong else "none reaches it") +
+               (f" (of the {sum(1 for s in setups for c in order if (s, c) in cells) - len(incomplete)} "
+                f"with every seed done; {len(incomplete)} not complete)." if incomplete else "."))
+    # The largest single seed's R, so a reader sees how close any run came.
+    best = max(((v, s, labels[c]) for s in setups for c in order for v in ratios(s, c).values()), default=None)
+    if best:
+        out.append(f"- largest R of any seed: {best[0]:.4f} (setup {best[1]}, {best[2]}).")
     studydb.write_markdown(a.out, "sensitivity.md", out)
     draw(a.out, setups, order, labels, fig_rows)
 
@@ -171,17 +178,26 @@ def draw(out_dir, setups, order, labels, rows):
             plots.append(f"'{means}' using 1:2:3 with yerrorbars pt 7 ps 1.4 lw 2 lc rgb '{colors[j % 2]}' "
                          f"title 'setup {s}: mean ± SD over seeds'")
             plots.append(f"'{seeds}' using 1:2 with points pt 6 ps 0.8 lc rgb '{colors[j % 2]}' title 'setup {s}: each seed'")
-        xt = ", ".join(f'"{labels[c]}" {k}' for k, c in enumerate(order))
+        # Enhanced text: an underscore would start a subscript.
+        have = {(su, k) for (su, k, _, _, _, _) in rows}
+        missing = [f'set label "setup {su}:\\nno pair done" at {k}, graph {0.05 + 0.08 * j} center font ",9" tc rgb "{colors[j % 2]}"'
+                   for j, su in enumerate(setups) for k in range(len(order)) if (su, k) not in have]
+        xt = ", ".join(f'"{labels[c]}" {k}'.replace("_", "\\\\_") for k, c in enumerate(order))
+        values = [v for (_, _, _, v, _, _) in rows]
+        ylo, yhi = min(1.0, min(values)) - 0.01, max(STRONG, max(values)) + 0.02
+        plots.append(f"1 with lines lc rgb 'gray40' dt 2 title 'no Z0 effect'")
+        plots.append(f"{STRONG} with lines lc rgb '#2ca02c' dt 4 title '\"strongly\" (our reading: +10 %)'")
         script = f"""set terminal pngcairo size 1300,700 font 'DejaVu Sans,11'
 set output '{png}'
 set title "Claim (a) against the open model choices: t_{{0.80}}(Z0 = 4) / t_{{0.80}}(Z0 = 6), one choice changed at a time"
 set ylabel "t_{{0.80}}(Z0 = 4) / t_{{0.80}}(Z0 = 6)"
 set xtics ({xt}) rotate by -25 left
 set xrange [-0.6:{len(order) - 0.4}]
+set yrange [{ylo}:{yhi}]
 set grid ytics
-set key top left
-set bmargin 8
-set arrow from graph 0, first 1 to graph 1, first 1 nohead lc rgb 'gray40' dt 2
+set key outside right top vertical
+set bmargin 9
+{chr(10).join(missing)}
 plot {", ".join(plots)}
 """
         p = subprocess.run(["gnuplot"], input=script, text=True, capture_output=True)
