@@ -69,7 +69,7 @@ TEST(CliMemory, EverySubcommandParsesWithoutMemoryErrors) {
        "--growth-envelope", "0.02", "--max-iterations", "10", "--out", t.file("p.sinp"), "--quiet"},
       {"law", "--z", "4,30", "--s-min", "1.6", "--s-max", "2", "--points", "3"},
       {"simulate", "--packing", db, "--params", study, "--out", t.file("o.csv"), "--checkpoint",
-       t.file("c.ckpt"), "--threads", "1"},
+       t.file("c.ckpt"), "--final-configuration", t.file("f.xyz"), "--threads", "1"},
   };
   for (const auto& args : commands) {
     const Result r = run_checked(args, t);

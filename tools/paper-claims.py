@@ -20,7 +20,6 @@ variants of a replicate share its packing, so their ratio is paired).
   table outside its trusted range (up to the density the claim reads, and over the whole runs),
   and every run's out-of-range fraction, steps, CG iterations and wall time.
 """
-import math
 import os
 import sys
 
@@ -36,14 +35,7 @@ def fmt(x, spec=".1f"):
     return format(x, spec) if studydb.finite(x) else "–"
 
 
-def stat(values):
-    """(mean, SD, n) of the finite values; SD is the sample SD (None for n < 2)."""
-    v = [x for x in values if studydb.finite(x)]
-    if not v:
-        return None, None, 0
-    m = sum(v) / len(v)
-    sd = math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else None
-    return m, sd, len(v)
+stat = studydb.stat
 
 
 def fmt_stat(values, spec=".1f", expected=None):

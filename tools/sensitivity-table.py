@@ -29,13 +29,7 @@ FIXED_AXES = ("setup", "z0", "replicate")
 STRONG = 1.10  # our reading of the paper's "strongly": Z0 = 4 takes at least 10 % longer to 0.80
 
 
-def stat(values):
-    v = [x for x in values if studydb.finite(x)]
-    if not v:
-        return None, None, 0
-    m = sum(v) / len(v)
-    sd = (sum((x - m) ** 2 for x in v) / (len(v) - 1)) ** 0.5 if len(v) > 1 else None
-    return m, sd, len(v)
+stat = studydb.stat
 
 
 def fmt_stat(values, spec, nrep):
@@ -180,7 +174,7 @@ def draw(out_dir, setups, order, labels, rows):
             plots.append(f"'{seeds}' using 1:2 with points pt 6 ps 0.8 lc rgb '{colors[j % 2]}' title 'setup {s}: each seed'")
         # Enhanced text: an underscore would start a subscript.
         have = {(su, k) for (su, k, _, _, _, _) in rows}
-        missing = [f'set label "setup {su}:\\nno pair done" at {k}, graph {0.05 + 0.08 * j} center font ",9" tc rgb "{colors[j % 2]}"'
+        missing = [f'set label "setup {su}:\\nno pair done" at {k}, graph {0.3 + 0.08 * j} center font ",9" tc rgb "{colors[j % 2]}"'
                    for j, su in enumerate(setups) for k in range(len(order)) if (su, k) not in have]
         xt = ", ".join(f'"{labels[c]}" {k}'.replace("_", "\\\\_") for k, c in enumerate(order))
         values = [v for (_, _, _, v, _, _) in rows]

@@ -118,6 +118,16 @@ def bracket(points, t):
     return lo
 
 
+def stat(values):
+    """(mean, sample SD, n) of the finite values; SD is None for n < 2."""
+    v = [x for x in values if finite(x)]
+    if not v:
+        return None, None, 0
+    m = sum(v) / len(v)
+    sd = math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else None
+    return m, sd, len(v)
+
+
 def finite(x):
     return x is not None and isinstance(x, (int, float)) and math.isfinite(x)
 
