@@ -13,6 +13,7 @@
 #include "sinter/campaign/provenance.hpp"
 #include "sinter/campaign/store.hpp"
 #include "sinter/campaign/study.hpp"
+#include "sinter/sample_fields.hpp"
 #include "test_campaign_util.hpp"
 
 namespace fs = std::filesystem;
@@ -406,6 +407,99 @@ TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
   auto problems = s.verify();
   ASSERT_EQ(problems.size(), 1u);
   EXPECT_NE(problems[0].find("no curve"), std::string::npos);
+}
+
+// Every field of the list (sinter/sample_fields.hpp) goes into the store and comes back out of
+// `curves` exactly (doubles as REAL, integers as INTEGER, the histogram as a JSON array).
+TEST(Store, CurvesGiveBackEveryFieldOfASample) {
+  TempDir t("store");
+  Store s(Db::open(t.file("a.db"), OpenMode::read_write));
+  s.register_study(tiny_study("alpha", {"Z0"}, 1));
+  const Owner me = current_owner();
+  auto r = packing_done_then_claim_run(s, "alpha", me);
+  ASSERT_TRUE(r);
+  Sample in;
+  int k = 0;
+  for_each_sample_field([&](const auto& field) {
+    auto& v = in.*field.member;
+    ++k;
+    if constexpr (std::decay_t<decltype(field)>::is_histogram)
+      for (std::size_t b = 0; b < v.size(); ++b) v[b] = static_cast<int>(100 + b);
+    else
+      v = static_cast<std::decay_t<decltype(v)>>(k + 0.25);  // integers: k
+  });
+  AttemptOutcome ok;
+  ok.status = "done";
+  Summary sum;
+  const std::vector<Sample> samples{in};
+  ASSERT_TRUE(s.finish_attempt(*r, me, ok, &samples, &sum, nullptr));
+  auto st = s.db().prepare("SELECT * FROM curves");
+  ASSERT_TRUE(st.step());
+  std::map<std::string, int> col;
+  for (int c = 0; c < st.columns(); ++c) col[st.column_name(c)] = c;
+  for_each_sample_field([&](const auto& field) {
+    ASSERT_TRUE(col.count(field.name)) << field.name << " missing from curves";
+    const int c = col[field.name];
+    const auto& v = in.*field.member;
+    using T = std::decay_t<decltype(v)>;
+    if constexpr (std::decay_t<decltype(field)>::is_histogram)
+      EXPECT_EQ(nlohmann::json::parse(st.text(c)).get<T>(), v) << field.name;
+    else if constexpr (std::is_floating_point_v<T>)
+      EXPECT_EQ(st.real(c), v) << field.name;
+    else
+      EXPECT_EQ(st.int64(c), v) << field.name;
+  });
+}
+
+// A store of schema version 3 (before background_drag_N_s_m had a column): read-only it shows
+// the column as NULL and changes nothing; `campaign run` (read-write) migrates it to the current
+// version, its samples kept; a merge refuses it as a shard until then.
+TEST(Store, VersionThreeStoreIsReadableAndMigrates) {
+  TempDir t("store");
+  const std::string path = t.file("v3.db");
+  {
+    Store s(Db::open(path, OpenMode::read_write));
+    s.register_study(tiny_study("alpha", {"Z0"}, 1));
+    const Owner me = current_owner();
+    auto r = packing_done_then_claim_run(s, "alpha", me);
+    AttemptOutcome ok;
+    ok.status = "done";
+    Summary sum;
+    std::vector<Sample> samples(2);
+    samples[1].density = 0.7;
+    ASSERT_TRUE(s.finish_attempt(*r, me, ok, &samples, &sum, nullptr));
+    // Back to version 3 as it was: the column dropped, the view of migration 1.
+    s.db().exec(R"sql(
+DROP VIEW curves;
+ALTER TABLE sample DROP COLUMN background_drag_N_s_m;
+CREATE VIEW curves AS
+  SELECT run_id, seq, step, t_s, temperature_K, density, mean_z, box_m, strain_rate_1_s,
+         neck_ratio_mean, neck_ratio_sd, contacts, contacts_formed, contacts_lost,
+         solver_iterations, solver_residual, inertia_ratio, out_of_range_fraction, wall_s,
+         z_histogram
+  FROM sample;
+PRAGMA user_version=3;
+)sql");
+  }
+  {
+    Db ro = Db::open(path, OpenMode::read_only);
+    EXPECT_EQ(scalar(ro, "SELECT count(*) FROM curves WHERE background_drag_N_s_m IS NULL"), 2);
+    EXPECT_EQ(scalar(ro, "SELECT count(*) FROM curves WHERE density = 0.7"), 1);
+    EXPECT_EQ(scalar(ro, "PRAGMA user_version"), 3);
+    Db main_db = Db::open(t.file("main.db"), OpenMode::read_write);
+    Store into(std::move(main_db));
+    try {
+      into.merge_shard(path, t.path.string());
+      FAIL() << "a version-3 shard was merged";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("schema version 3"), std::string::npos) << e.what();
+    }
+  }
+  Db rw = Db::open(path, OpenMode::read_write);
+  EXPECT_EQ(scalar(rw, "PRAGMA user_version"), kSchemaVersion);
+  EXPECT_EQ(scalar(rw, "SELECT count(*) FROM sample WHERE background_drag_N_s_m IS NULL"), 2);
+  EXPECT_EQ(scalar(rw, "SELECT count(*) FROM curves WHERE density = 0.7"), 1);
+  EXPECT_EQ(scalar(rw, "SELECT count(*) FROM pragma_table_info('curves')"), kSampleFieldCount + 2);
 }
 
 TEST(Store, RetryableFailureRequeuesAndNonRetryableFailsTheRunsOfAPacking) {

@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sinter/campaign/study.hpp"
+#include "sinter/sample_fields.hpp"
 
 namespace fs = std::filesystem;
 
@@ -180,8 +181,25 @@ CREATE VIEW merge_conflicts AS
   SELECT run_id, shard_db, shard, kept_sha256, incoming_sha256, incoming_summary,
          incoming_provenance FROM merge_conflict;
 )sql",
+      // 4: the background drag of each sample (it was in the CSV only). The `curves` view is
+      // rebuilt from the field list after the migrations (curves_view_sql).
+      R"sql(
+ALTER TABLE sample ADD COLUMN background_drag_N_s_m REAL;
+)sql",
   };
   return m;
+}
+
+// The `curves` view: run_id, seq and every field of Sample (sinter/sample_fields.hpp) that the
+// sample table has; a field without a column (a store older than the field, opened read-only)
+// shows as NULL. `temp`: a TEMP view, which shadows the stored one of the same name.
+std::string curves_view_sql(const std::set<std::string>& sample_columns, bool temp) {
+  std::string cols = "run_id, seq";
+  for_each_sample_field([&](const auto& field) {
+    cols += std::string(sample_columns.count(field.name) ? ", " : ", NULL AS ") + field.name;
+  });
+  return fmt::format("DROP VIEW IF EXISTS {}curves; CREATE {}VIEW curves AS SELECT {} FROM sample;",
+                     temp ? "temp." : "main.", temp ? "TEMP " : "", cols);
 }
 
 // The `runs` view: fixed columns plus one per axis (union over studies; NULL where a study
@@ -228,6 +246,13 @@ std::int64_t pragma_int(Db& db, const std::string& name) {
   auto st = db.prepare("PRAGMA " + name);
   st.step();
   return st.int64(0);
+}
+
+std::set<std::string> sample_columns(Db& db) {
+  std::set<std::string> cols;
+  auto st = db.prepare("SELECT name FROM pragma_table_info('sample')");
+  while (st.step()) cols.insert(st.text(0));
+  return cols;
 }
 
 }  // namespace
@@ -404,10 +429,12 @@ Db Db::open(const std::string& path, OpenMode mode) {
   if (mode == OpenMode::read_only) {
     if (version == 0)
       throw InputError(fmt::format("{}: an empty database, not a sinter campaign store", path));
-    if (version < kSchemaVersion)
+    if (version < kOldestReadableSchemaVersion)
       throw InputError(fmt::format("{}: schema version {} is older than this sinter's ({}); "
                                    "run `sinter campaign run` on it once to migrate",
                                    path, version, kSchemaVersion));
+    // Since version 3 the migrations only add sample columns: show them as NULL, read-only.
+    if (version < kSchemaVersion) db.exec(curves_view_sql(sample_columns(db), true));
     db.exec("PRAGMA query_only=1");
     return db;
   }
@@ -432,6 +459,7 @@ Db Db::open(const std::string& path, OpenMode mode) {
       for (std::size_t k = static_cast<std::size_t>(v); k < migrations().size(); ++k)
         db.exec(migrations()[k]);
       if (v < kSchemaVersion) {
+        db.exec(curves_view_sql(sample_columns(db), false));
         db.exec(fmt::format("PRAGMA application_id={}", kApplicationId));
         db.exec(fmt::format("PRAGMA user_version={}", kSchemaVersion));
       }
@@ -811,21 +839,21 @@ bool Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
     if (samples) {
       // Idempotent: a run's curve is replaced as a whole, in this same transaction.
       db_.prepare("DELETE FROM sample WHERE run_id = ?").bind(1, t.id).run();
-      auto ins = db_.prepare(
-          "INSERT INTO sample(run_id, seq, step, t_s, temperature_K, density, mean_z, box_m, "
-          "strain_rate_1_s, neck_ratio_mean, neck_ratio_sd, contacts, contacts_formed, "
-          "contacts_lost, solver_iterations, solver_residual, inertia_ratio, "
-          "out_of_range_fraction, wall_s, z_histogram) VALUES "
-          "(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+      std::string cols = "run_id, seq", marks = "?, ?";
+      for_each_sample_field([&](const auto& field) { cols += std::string(", ") + field.name, marks += ", ?"; });
+      auto ins = db_.prepare(fmt::format("INSERT INTO sample({}) VALUES ({})", cols, marks));
       long seq = 0;
       for (const auto& s : *samples) {
-        nlohmann::json hist = s.z_histogram;
-        ins.bind(1, t.id).bind(2, seq++).bind(3, s.step).bind(4, s.t_s).bind(5, s.temperature_K)
-            .bind(6, s.density).bind(7, s.mean_z).bind(8, s.box_m).bind(9, s.strain_rate_1_s)
-            .bind(10, s.neck_ratio_mean).bind(11, s.neck_ratio_sd).bind(12, s.contacts)
-            .bind(13, s.contacts_formed).bind(14, s.contacts_lost).bind(15, s.solver_iterations)
-            .bind(16, s.solver_residual).bind(17, s.inertia_ratio)
-            .bind(18, s.out_of_range_fraction).bind(19, s.wall_s).bind(20, hist.dump()).run();
+        ins.bind(1, t.id).bind(2, seq++);
+        int col = 3;
+        for_each_sample_field([&](const auto& field) {
+          const auto& v = s.*field.member;
+          if constexpr (std::decay_t<decltype(field)>::is_histogram)
+            ins.bind(col++, nlohmann::json(v).dump());  // JSON array
+          else
+            ins.bind(col++, v);
+        });
+        ins.run();
       }
     }
     if (summary) {
@@ -1080,6 +1108,11 @@ Store::MergeReport Store::merge_shard(const std::string& shard_path, const std::
       try { db.exec("DETACH DATABASE s"); } catch (...) {}
     }
   } detach{db_};
+  // Tables are copied column by column (SELECT *): the shard must have this store's schema.
+  if (const auto v = pragma_int(db_, "s.user_version"); v != kSchemaVersion)
+    throw InputError(fmt::format("{}: schema version {}, the db merged into has {}; run `sinter "
+                                 "campaign run` on the shard (or on the db) once to migrate it",
+                                 shard_path, v, kSchemaVersion));
   const fs::path shard_dir = fs::absolute(shard_path).parent_path();
   const fs::path my_dir = fs::absolute(db_dir);
   db_.write([&] {

@@ -24,6 +24,7 @@
 #include "sinter/binary_io.hpp"
 #include "sinter/configuration.hpp"
 #include "sinter/packing_generator.hpp"
+#include "sinter/sample_fields.hpp"
 
 #include "json_reader.hpp"
 
@@ -75,47 +76,27 @@ std::string read_text_file(const std::string& path) {
 
 nlohmann::json to_json(const Sample& s) {
   // NaN/inf become null (JSON has no NaN); sample_from_json maps null back to NaN.
-  auto d = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
-  return {{"step", s.step},
-          {"t_s", d(s.t_s)},
-          {"temperature_K", d(s.temperature_K)},
-          {"density", d(s.density)},
-          {"mean_z", d(s.mean_z)},
-          {"box_m", d(s.box_m)},
-          {"strain_rate_1_s", d(s.strain_rate_1_s)},
-          {"neck_ratio_mean", d(s.neck_ratio_mean)},
-          {"neck_ratio_sd", d(s.neck_ratio_sd)},
-          {"contacts", s.contacts},
-          {"contacts_formed", s.contacts_formed},
-          {"contacts_lost", s.contacts_lost},
-          {"solver_iterations", s.solver_iterations},
-          {"solver_residual", d(s.solver_residual)},
-          {"inertia_ratio", d(s.inertia_ratio)},
-          {"out_of_range_fraction", d(s.out_of_range_fraction)},
-          {"wall_s", d(s.wall_s)},
-          {"z_histogram", s.z_histogram}};
+  nlohmann::json j = nlohmann::json::object();
+  for_each_sample_field([&](const auto& field) {
+    const auto& v = s.*field.member;
+    if constexpr (std::is_floating_point_v<std::decay_t<decltype(v)>>)
+      j[field.name] = std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+    else
+      j[field.name] = v;
+  });
+  return j;
 }
 
 Sample sample_from_json(const nlohmann::json& j) {
   Sample s;
-  s.step = j.at("step").get<long>();
-  s.t_s = num(j, "t_s");
-  s.temperature_K = num(j, "temperature_K");
-  s.density = num(j, "density");
-  s.mean_z = num(j, "mean_z");
-  s.box_m = num(j, "box_m");
-  s.strain_rate_1_s = num(j, "strain_rate_1_s");
-  s.neck_ratio_mean = num(j, "neck_ratio_mean");
-  s.neck_ratio_sd = num(j, "neck_ratio_sd");
-  s.contacts = j.at("contacts").get<long>();
-  s.contacts_formed = j.at("contacts_formed").get<long>();
-  s.contacts_lost = j.at("contacts_lost").get<long>();
-  s.solver_iterations = j.at("solver_iterations").get<int>();
-  s.solver_residual = num(j, "solver_residual");
-  s.inertia_ratio = num(j, "inertia_ratio");
-  s.out_of_range_fraction = num(j, "out_of_range_fraction");
-  s.wall_s = num(j, "wall_s");
-  s.z_histogram = j.at("z_histogram").get<std::array<int, kZHistogramBins>>();
+  for_each_sample_field([&](const auto& field) {
+    auto& v = s.*field.member;
+    using T = std::decay_t<decltype(v)>;
+    if constexpr (std::is_floating_point_v<T>)
+      v = num(j, field.name);  // missing or null: NaN
+    else
+      v = j.at(field.name).template get<T>();
+  });
   return s;
 }
 
