@@ -24,10 +24,12 @@ import json
 import math
 import os
 import re
-import sqlite3
 import subprocess
 import sys
 import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import studydb  # noqa: E402  (tools/studydb.py)
 
 COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
 
@@ -35,17 +37,6 @@ COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
 def die(msg):
     print(f"paper-figures: error: {msg}", file=sys.stderr)
     sys.exit(2)
-
-
-def open_db(path):
-    if not os.path.isfile(path):
-        die(f"{path}: no such database file")
-    try:
-        db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
-        db.execute("SELECT count(*) FROM runs").fetchone()
-    except sqlite3.Error as e:
-        die(f"{path}: not a readable sinter campaign store ({e})")
-    return db
 
 
 def load_runs(db, study):
@@ -71,8 +62,7 @@ def load_runs(db, study):
 
 
 def curve(db, run_id):
-    return db.execute("SELECT t_s, density, mean_z, z_histogram FROM curves WHERE run_id = ? "
-                      "ORDER BY seq", [run_id]).fetchall()
+    return studydb.curve(db, run_id, "t_s, density, mean_z, z_histogram")
 
 
 def gnuplot(script, out_png):
@@ -210,7 +200,7 @@ def main():
     ap.add_argument("--sinter", default=os.path.join(os.path.dirname(__file__), "..", "build", "release",
                                                        "app", "sinter"))
     a = ap.parse_args()
-    db = open_db(a.db)
+    db = studydb.open_db(a.db, "paper-figures")
     runs = load_runs(db, a.study)
     os.makedirs(a.outdir, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:

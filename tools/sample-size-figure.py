@@ -13,12 +13,13 @@ seeds (the largest N of the family). Writes sample-size.png, sample-size.md and 
 import argparse
 import bisect
 import csv
-import math
 import os
-import sqlite3
 import subprocess
 import sys
 import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import studydb  # noqa: E402  (tools/studydb.py)
 
 
 def die(msg):
@@ -27,7 +28,8 @@ def die(msg):
 
 
 def z_at_density(db, run_id, level=0.80):
-    rows = db.execute("SELECT density, mean_z FROM curves WHERE run_id = ? ORDER BY seq", [run_id]).fetchall()
+    # Not studydb.interpolate: its other order of operations moves z80 by an ulp (sample-size.csv).
+    rows = studydb.curve(db, run_id, "density, mean_z")
     d = [r[0] for r in rows]
     k = bisect.bisect_left(d, level)
     if not rows or k >= len(d):
@@ -38,21 +40,13 @@ def z_at_density(db, run_id, level=0.80):
     return rows[k - 1][1] + f * (rows[k][1] - rows[k - 1][1])
 
 
-def stats(v):
-    m = sum(v) / len(v)
-    sd = math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else 0.0
-    return m, sd
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--db", default="results/sample-size.db")
     ap.add_argument("--study", default="sample-size")
     ap.add_argument("--out", default="results/sample-size")
     a = ap.parse_args()
-    if not os.path.isfile(a.db):
-        die(f"{a.db}: no such database file")
-    db = sqlite3.connect(f"file:{a.db}?mode=ro", uri=True)
+    db = studydb.open_db(a.db, "sample-size-figure")
     rows = db.execute("""SELECT r.run_id, r.setup, r.status, s.time_to_080_s, p.user_s
                          FROM runs r LEFT JOIN summaries s USING (run_id) LEFT JOIN provenance p USING (run_id)
                          WHERE r.study = ?""", [a.study]).fetchall()
@@ -83,7 +77,7 @@ def main():
                 # The full size is not finished for every seed: no recommendation yet.
                 for n in ns:
                     v = data[fam][n]
-                    (tm, ts), (zm, zs), (cm, _) = stats([x[0] for x in v]), stats([x[1] for x in v]), stats([x[2] for x in v])
+                    (tm, ts), (zm, zs), (cm, _) = studydb.mean_sd([x[0] for x in v]), studydb.mean_sd([x[1] for x in v]), studydb.mean_sd([x[2] for x in v])
                     w.writerow([fam, n, len(v), tm, ts, zm, zs, cm])
                     table.append(f"| {fam} | {n} | {len(v)} | {tm:.1f} | {ts:.2f} | {zm:.3f} | {zs:.3f} | {cm:.1f} |")
                 recommend[fam] = (None, full_n[fam], 0, None, None)
@@ -94,7 +88,7 @@ def main():
             inside = {}
             for n in ns:
                 v = data[fam][n]
-                (tm, ts), (zm, zs), (cm, _) = stats([x[0] for x in v]), stats([x[1] for x in v]), stats([x[2] for x in v])
+                (tm, ts), (zm, zs), (cm, _) = studydb.mean_sd([x[0] for x in v]), studydb.mean_sd([x[1] for x in v]), studydb.mean_sd([x[2] for x in v])
                 w.writerow([fam, n, len(v), tm, ts, zm, zs, cm])
                 table.append(f"| {fam} | {n} | {len(v)} | {tm:.1f} | {ts:.2f} | {zm:.3f} | {zs:.3f} | {cm:.1f} |")
                 inside[n] = lo_t <= tm <= hi_t and lo_z <= zm <= hi_z and len(v) >= 2
@@ -131,7 +125,7 @@ def main():
             with open(path, "w") as f:
                 for n in sorted(data[fam]):
                     v = data[fam][n]
-                    (tm, ts), (zm, zs) = stats([x[0] for x in v]), stats([x[1] for x in v])
+                    (tm, ts), (zm, zs) = studydb.mean_sd([x[0] for x in v]), studydb.mean_sd([x[1] for x in v])
                     f.write(f"{n} {tm} {ts} {zm} {zs}\n")
             color = ["#1f77b4", "#d62728"][k % 2]
             plots_t.append(f'"{path}" using 1:2:3 with yerrorlines lw 2 pt 7 lc rgb "{color}" title "setup {fam}"')

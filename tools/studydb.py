@@ -10,8 +10,19 @@ import sqlite3
 import sys
 
 
-def open_db(path):
-    con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+def open_db(path, tool=None):
+    """Opens a campaign store read-only (rows as sqlite3.Row). A missing file or one that is not a
+    readable store exits (status 2) with an error naming it (and the tool, when given)."""
+    def fail(why):
+        print(f"{tool + ': ' if tool else ''}error: {path}: {why}", file=sys.stderr)
+        sys.exit(2)
+    if not os.path.isfile(path):
+        fail("no such database file")
+    try:
+        con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+        con.execute("SELECT count(*) FROM runs").fetchone()
+    except sqlite3.Error as e:
+        fail(f"not a readable sinter campaign store ({e})")
     con.row_factory = sqlite3.Row
     return con
 
@@ -116,6 +127,13 @@ def bracket(points, t):
         else:
             hi = mid
     return lo
+
+
+def mean_sd(v, sd_of_one=0.0):
+    """Mean and sample SD (n - 1) of v; the SD of a single value is sd_of_one."""
+    m = sum(v) / len(v)
+    sd = math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else sd_of_one
+    return m, sd
 
 
 def finite(x):
