@@ -17,7 +17,8 @@ class Mesh:
         self.verts = []  # (x, y, z, frozenset of constraints)
         self.faces = []  # (v0, v1, v2, colour, tension, outward reference point or None)
         self.bodies = {}  # body -> (target volume, [(face index, sign)])
-        self.quantities = {}  # name -> (scalar integrand, facet colours), held at 0
+        self.header = []  # datafile options before the parameters
+        self.copies = 1  # cells of this kind in the lattice cell the energy refers to
 
     def vertex(self, p, cons=()):
         self.verts.append((p[0], p[1], p[2], frozenset(cons)))
@@ -36,16 +37,13 @@ class Mesh:
 
     def datafile(self):
         cos_psi = math.cos(math.radians(self.psi))
-        out = [f"// {self.lattice} {self.branch} s = {self.s} psi = {self.psi}",
+        out = [f"// {self.lattice} {self.branch} s = {self.s} psi = {self.psi}", *self.header,
                f"parameter ss = {self.s!r}", f"parameter cpsi = {cos_psi!r}", ""]
         for k, (formula, content) in sorted(self.constraints.items()):
             out.append(f"constraint {k}\nformula: {formula}")
             if content:
                 out.append("content:\n" + "\n".join(f"c{i + 1}: {c}" for i, c in enumerate(content)))
             out.append("")
-        for name, (integrand, _) in sorted(self.quantities.items()):
-            out.append(f"quantity {name} fixed = 0 method facet_scalar_integral\n"
-                       f"scalar_integrand: {integrand}\n")
         out.append("vertices")
         for i, (x, y, z, cons) in enumerate(self.verts):
             c = (" constraints " + " ".join(map(str, sorted(cons)))) if cons else ""
@@ -68,9 +66,7 @@ class Mesh:
             e = (edge(a, b), edge(b, c), edge(c, a))
             cons = self.verts[a][3] & self.verts[b][3] & self.verts[c][3]
             cs = (" constraints " + " ".join(map(str, sorted(cons)))) if cons else ""
-            qs = "".join(f" quantity {q}" for q, (_, cols) in sorted(self.quantities.items())
-                         if colour in cols)
-            faces_out.append(f"{i + 1} {e[0]} {e[1]} {e[2]} tension {tension!r} color {colour}{cs}{qs}")
+            faces_out.append(f"{i + 1} {e[0]} {e[1]} {e[2]} tension {tension!r} color {colour}{cs}")
         out += out_edges + faces_out + ["", "bodies"]
         for body, (vol, members) in sorted(self.bodies.items()):
             out.append(f"{body} " + " ".join(str(s * (f + 1)) for f, s in members) + f" volume {vol!r}")
@@ -226,72 +222,62 @@ def shared_vertex(mesh, p, cons):
     return mesh.vertex(p, cons)
 
 
-def build_bcc(s, psi_deg, n=6, rings=2):
-    """Two-grain cube [0, h]^3, h = s/sqrt(3): 1/8 of the grain at the origin (body 1) and 1/8 of
-    its (111) neighbour (body 2), one shared flat GB facet on x + y + z = 3h/2."""
+def build_bcc(s, psi_deg, n=3, rings=3):
+    """1/48 of the two-grain cube: the wedge 0 <= z <= y <= x <= h (h = s/sqrt(3)), bounded by four
+    mirror planes of bcc (z = 0, x = y, y = z, x = h). It holds 1/48 of the grain at the origin
+    (body 1) and 1/48 of its (111) neighbour at (h, h, h) (body 2), and a 60-degree sector of the
+    shared flat GB on x + y + z = 3h/2. The (111) bond axis is the edge x = y = z, so the contact
+    cannot slide off it (in the whole cube that mode is a saddle direction: docs/surfaces.md)."""
     m = Mesh("bcc", "open_pores", s, psi_deg)
+    m.copies = 6  # wedges per cube (one whole GB)
     h = s / math.sqrt(3)
-    for k, c in enumerate("xyz"):
-        m.constraints[k + 1] = (f"{c} = 0", None)
-    # Mirror planes x, y = h are vertical: no volume term. Body 2's face on z = h adds h * area
-    # to the default volume integral (z dx dy); the content integral supplies it from the edges.
-    m.constraints[4] = ("x = ss/sqrt(3)", None)
-    m.constraints[5] = ("y = ss/sqrt(3)", None)
-    m.constraints[6] = ("z = ss/sqrt(3)", ("0", "-(ss/sqrt(3))*(x - ss/sqrt(3))", "0"))
-    m.constraints[7] = ("x + y + z = ss*sqrt(3)/2", None)
-    m.bodies[1] = (math.pi / 6, [])
-    m.bodies[2] = (math.pi / 6, [])
-    # The 3-fold symmetric state is a saddle of this cell: the contact slides along the GB plane
-    # toward a hexagon edge and one grain stretches (measured at s = 1.9: Hessian index 2, energy
-    # -1.7 %, whichever way the mesh tips it). Holding the first moments about the (111) axis of
-    # the GB and of each free surface at zero removes those modes; the multipliers are reported.
-    m.quantities = {f"m{c}{j}": (f, (c,)) for c in (FREE1, GB, FREE2)
-                    for j, f in enumerate(("x - y", "y - z"))}
+    # symmetric_content: body volume = (1/3) of the flux of the position through its facets. The
+    # planes z = 0, x = y, y = z pass through the origin and add nothing; body 2's region on
+    # x = h adds (h/3) * its area, supplied by the edge integral below (the field is radial about
+    # the corner (h, h, h), so the two plane edges through that corner, which are no mesh edges,
+    # add nothing either).
+    m.header = ["symmetric_content"]
+    m.constraints[1] = ("z = 0", None)
+    m.constraints[2] = ("x - y = 0", None)
+    m.constraints[3] = ("y - z = 0", None)
+    m.constraints[4] = ("x = ss/sqrt(3)", ("0", "(ss/sqrt(3))/6*(z - ss/sqrt(3))",
+                                           "-(ss/sqrt(3))/6*(y - ss/sqrt(3))"))
+    m.constraints[5] = ("x + y + z = ss*sqrt(3)/2", None)
+    m.bodies[1] = (math.pi / 36, [])
+    m.bodies[2] = (math.pi / 36, [])
     a, r0 = start_sphere(s / 2)
-    g = [1 / math.sqrt(3)] * 3
+    o, c2 = [0.0, 0.0, 0.0], [h, h, h]
     c_mid = [h / 2] * 3
-    e1 = [2 / math.sqrt(6), -1 / math.sqrt(6), -1 / math.sqrt(6)]  # the x axis seen along g
-    e2 = cross(g, e1)
-    az = [2 * math.pi * j / n for j in range(n)]  # n divisible by 6: both grains' corners included
-    inner = [m.vertex([c_mid[k] + a * (math.cos(p) * e1[k] + math.sin(p) * e2[k]) for k in range(3)],
-                      {7}) for p in az]
-    cos_psi = math.cos(math.radians(psi_deg))
-    ic = m.vertex(c_mid, {7})
-    for j in range(n):
-        m.face(ic, inner[j], inner[(j + 1) % n], GB, 2 * cos_psi, [0.0, 0.0, 0.0], [(1, 1), (2, -1)])
-    corner2 = [h, h, h]
-    for body, centre, sign, colour in ((1, [0.0, 0.0, 0.0], 1, FREE1), (2, corner2, -1, FREE2)):
-        outer = []
-        for p in az:
-            d_perp = [math.cos(p) * e1[k] + math.sin(p) * e2[k] for k in range(3)]
-            gs = [sign * g[k] for k in range(3)]
-            lo, hi = 0.0, math.pi / 2  # bisect the polar angle where the smallest coordinate is 0
-            for _ in range(80):
-                b = 0.5 * (lo + hi)
-                d = [math.cos(b) * gs[k] + math.sin(b) * d_perp[k] for k in range(3)]
-                (lo, hi) = (b, hi) if min(sign * d[k] for k in range(3)) > 0 else (lo, b)
-            d = [math.cos(lo) * gs[k] + math.sin(lo) * d_perp[k] for k in range(3)]
-            q = [centre[k] + r0 * d[k] for k in range(3)]
-            cons = set()
-            for k in range(3):
-                if abs(sign * d[k]) < 1e-9:
-                    q[k] = centre[k]
-                    cons.add(k + 1 if body == 1 else k + 4)
-            outer.append(m.vertex(q, cons))
-        # Both bodies share the contact line; seen from either centre, inner[i] lies at azimuth az[i].
-        ring_in = inner
-        rings_pts = [ring_in]
-        for j in range(1, rings):
-            lam = j / rings
-            rings_pts.append([m.vertex(on_sphere([(1 - lam) * m.verts[ring_in[i]][k] +
-                                                  lam * m.verts[outer[i]][k] for k in range(3)],
-                                                 centre, r0)) for i in range(n)])
-        rings_pts.append(outer)
-        for ra, rb in zip(rings_pts, rings_pts[1:]):
-            for i in range(n):
-                p, q2, r_, t = ra[i], ra[(i + 1) % n], rb[(i + 1) % n], rb[i]
-                m.face(p, q2, r_, colour, 1.0, centre, [(body, 1)])
-                m.face(p, r_, t, colour, 1.0, centre, [(body, 1)])
+    ea = [2 / math.sqrt(6), -1 / math.sqrt(6), -1 / math.sqrt(6)]  # in the GB, on y = z
+    eb = [1 / math.sqrt(6), 1 / math.sqrt(6), -2 / math.sqrt(6)]   # in the GB, on x = y
+    e2 = [(eb[k] - 0.5 * ea[k]) / (math.sqrt(3) / 2) for k in range(3)]
+    pa = [c_mid[k] + a * ea[k] for k in range(3)]
+    pb = [c_mid[k] + a * eb[k] for k in range(3)]
+    ia, ib = m.vertex(pa, {3, 5}), m.vertex(pb, {2, 5})
+    contact = [ia]
+    for j in range(1, 2 * n):  # the 60-degree contact arc, from the y = z plane to x = y
+        phi = math.pi / 3 * j / (2 * n)
+        contact.append(m.vertex([c_mid[k] + a * (math.cos(phi) * ea[k] + math.sin(phi) * e2[k])
+                                 for k in range(3)], {5}))
+    contact.append(ib)
+    ic = m.vertex(c_mid, {2, 3, 5})
+    for j in range(len(contact) - 1):
+        m.face(ic, contact[j], contact[j + 1], GB, 2 * math.cos(math.radians(psi_deg)), o,
+               [(1, 1), (2, -1)])
+    # Body 1: contact arc (A -> B), down x = y to z = 0, along z = 0 to the x axis, up y = z to A.
+    q1 = [r0 / math.sqrt(2), r0 / math.sqrt(2), 0.0]
+    q2 = [r0, 0.0, 0.0]
+    i1, i2 = m.vertex(q1, {1, 2}), m.vertex(q2, {1, 3})
+    loop1 = (contact + arc(m, pb, q1, o, r0, n, {2}) + [i1] + arc(m, q1, q2, o, r0, n, {1}) + [i2]
+             + arc(m, q2, pa, o, r0, n, {3}))
+    patch(m, loop1, o, r0, rings, FREE1, 1.0, [(1, 1)], o)
+    # Body 2: contact arc (A -> B), along x = y to x = h, along x = h to y = z, back along y = z.
+    q3 = [h, h, h - r0]
+    q4 = [h, h - r0 / math.sqrt(2), h - r0 / math.sqrt(2)]
+    i3, i4 = m.vertex(q3, {2, 4}), m.vertex(q4, {3, 4})
+    loop2 = (contact + arc(m, pb, q3, c2, r0, n, {2}) + [i3] + arc(m, q3, q4, c2, r0, n, {4}) + [i4]
+             + arc(m, q4, pa, c2, r0, n, {3}))
+    patch(m, loop2, c2, r0, rings, FREE2, 1.0, [(2, 1)], c2)
     return m
 
 

@@ -32,7 +32,7 @@ CONVERGED = 1e-6     # re-minimising after the +-delta excursions changes E by l
 
 COLUMNS = ["lattice", "Z", "psi_deg", "s", "branch", "X", "Fhat", "Fhat_force_balance",
            "Fhat_energy", "rel_disagreement", "trusted", "f_lattice", "f_bcc",
-           "refine", "vertices", "energy_rechange", "sym_multiplier", "topology_ok", "evolver",
+           "refine", "vertices", "energy_rechange", "topology_ok", "evolver",
            "generated"]
 
 
@@ -43,28 +43,48 @@ def minimise(steps):
             f"ee := total_energy; kk += 1 }} while (abs(de) > 1e-10 and kk < 40);")
 
 
+def newton(steps):
+    return f"g {steps}; hessian; hessian; hessian; hessian;"
+
+
+def relax(rounds):
+    # Gradient steps with equiangulation and vertex averaging between them: on the bcc wedge the
+    # contact line travels far from the start (X 0.35 -> 0.48 at s = 1.9) and, without the mesh
+    # repairs, squeezes the triangles next to it until the steps stall (X stuck at 0.41).
+    return f"kk := 0; do {{ g 10; u; V; kk += 1 }} while kk < {rounds};"
+
+
 def script(mesh, refine):
-    out = ["g 30;"]
-    for _ in range(refine):
-        out += ["r;", "g 20;", "u;", "V;", "g 20;", "u;"]
-    out += [minimise(50), minimise(20)]
+    if mesh.lattice == "bcc":
+        out = [relax(60)]
+        for _ in range(refine):
+            out += ["r;", relax(15)]
+    else:
+        out = ["g 30;"]
+        for _ in range(refine):
+            out += ["r;", "g 20;", "u;", "V;", "g 20;", "u;"]
+    # bcc: the symmetric state of the wedge is a true minimum, so Newton steps (`hessian`)
+    # converge in 2-3 steps where the hessian_seek rounds crawl (minutes of CPU per point).
+    settle = newton if mesh.lattice == "bcc" else minimise
+    out += [settle(50), settle(20)]
     body_p = " ".join(f'printf "P{b} %.15g\\n", body[{b}].pressure;' for b in sorted(mesh.bodies))
     out += ['printf "E0 %.15g\\n", total_energy;', body_p,
             'printf "NV %d\\n", vertex_count;',
             'foreach vertex vv do printf "V %d %.15g %.15g %.15g\\n", vv.id, vv.x, vv.y, vv.z;',
             'foreach facet ff do printf "F %d %d %d %d\\n", ff.color, ff.vertex[1].id, '
             'ff.vertex[2].id, ff.vertex[3].id;']
-    if mesh.quantities:
-        out += [f'printf "Q {q} %.6g\\n", {q}.pressure;' for q in sorted(mesh.quantities)]
     s0 = repr(mesh.s)
+    # bcc: each excursion starts from the minimum at s (Newton from s + delta straight to
+    # s - delta can diverge).
     for tag, val in (("EP", f"{s0} + {DELTA}"), ("EM", f"{s0} - {DELTA}"), ("EB", s0)):
-        out += [f"ss := {val};", minimise(20), f'printf "{tag} %.15g\\n", total_energy;']
+        back = [f"ss := {s0};", settle(20)] if tag == "EP" and mesh.lattice == "bcc" else []
+        out += [f"ss := {val};", settle(20), f'printf "{tag} %.15g\\n", total_energy;'] + back
     if mesh.lattice == "bcc":
-        # Evolver's multiplier pressures scatter by ~10 % on this two-body cell; the mean pressure
-        # is measured instead as dE/dV with both volumes changed by +-VOL_STEP (relative).
-        for tag, f in (("VP", 1 + VOL_STEP), ("VM", 1 - VOL_STEP)):
+        # The pressure as dE/dV with both volumes changed by +-VOL_STEP (relative): independent
+        # of Evolver's multipliers, which scattered by ~10 % on the earlier whole-cube cell.
+        for tag, f in (("VP", 1 + VOL_STEP), ("VB", 1.0), ("VM", 1 - VOL_STEP)):
             out += [" ".join(f"body[{b}].target := {v!r}*{f!r};" for b, (v, _) in mesh.bodies.items()),
-                    minimise(20), f'printf "{tag} %.15g\\n", total_energy;']
+                    settle(20), f'printf "{tag} %.15g\\n", total_energy;']
     out.append("q")
     return "\n".join(out) + "\n"
 
@@ -110,8 +130,6 @@ def parse(text):
             faces.append(tuple(map(int, tok[1:])))
         elif tok[0] in ("E0", "EP", "EM", "EB", "P1", "P2", "NV", "VP", "VM") and len(tok) == 2:
             vals[tok[0]] = number(tok[1])
-        elif tok[0] == "Q" and len(tok) == 3:  # multipliers of the symmetry constraints
-            vals["Q"] = max(vals.get("Q", 0.0), abs(number(tok[2])))
     return vals, verts, faces
 
 
@@ -168,7 +186,7 @@ def force_balance(mesh, vals, verts, gb_area, line, junction):
         return sum(out) / 3, 4 * sum(gb_area.values()) / 3
     # bcc: the flat GB is shared by two grains that meet it at psi1 != psi2; cos psi1 + cos psi2 =
     # 2 cos psi holds exactly, so only their measured difference enters (the mesh bias cancels).
-    A = gb_area["gb"]
+    A = mesh.copies * gb_area["gb"]
     g = [1 / math.sqrt(3)] * 3
     c_mid = [mesh.s / (2 * math.sqrt(3))] * 3
     F = 0.0
@@ -190,7 +208,7 @@ def force_balance(mesh, vals, verts, gb_area, line, junction):
         m = math.acos(min(1.0, math.cos(psi) / math.cos(half)))
         F += length * math.sin(m) * math.cos(half)
     P = (vals["VP"] - vals["VM"]) / (2 * VOL_STEP * sum(v for v, _ in mesh.bodies.values()))
-    return F - P * A, A
+    return mesh.copies * F - P * A, A
 
 
 def topology_ok(mesh, verts, faces):
@@ -199,8 +217,8 @@ def topology_ok(mesh, verts, faces):
     tol = 1e-6
     gb_v = {v for colour, *vs in faces if colour == em.GB for v in vs}
     if mesh.lattice == "bcc":
-        # Open pores: the contact stays inside the hexagon (off every cube face).
-        return all(min(verts[v]) > tol and max(verts[v]) < h - tol for v in gb_v)
+        # Open pores: the contact stays inside the hexagon (off the wedge's faces z = 0, x = h).
+        return all(verts[v][2] > tol and verts[v][0] < h - tol for v in gb_v)
     on_two_walls = [v for v in gb_v if sum(abs(verts[v][k] - h) < tol for k in range(3)) >= 2]
     if mesh.branch == "open_pores":
         return not on_two_walls  # GB discs do not touch
@@ -224,23 +242,23 @@ def compute_point(lattice, branch, s, psi, refine):
               all(math.isfinite(c) for p in verts.values() for c in p))
     if not finite:
         row.update(X="", Fhat="", Fhat_force_balance="", Fhat_energy="", rel_disagreement="",
-                   trusted=0, energy_rechange="", sym_multiplier="", topology_ok=0)
+                   trusted=0, energy_rechange="", topology_ok=0)
         return row
     gb_area, line, junction = geometry(mesh, verts, faces)
     F_fb, A = force_balance(mesh, vals, verts, gb_area, line, junction)
-    # Energy per contact: sc E_grain = 8 E_octant over 6 half contacts; bcc one GB per cube.
-    per = 8 / 3 if lattice == "sc" else 1.0
+    # Energy per contact: sc E_grain = 8 E_octant over 6 half contacts; bcc one GB per cube of
+    # mesh.copies wedges.
+    per = 8 / 3 if lattice == "sc" else mesh.copies
     F_E = per * (vals["EP"] - vals["EM"]) / (2 * DELTA)
     dis = abs(F_fb - F_E) / abs(F_E)
     rechange = abs(vals["EB"] - vals["E0"])
-    sym = vals.get("Q", 0.0)
     topo = topology_ok(mesh, verts, faces)
     trusted = topo and rechange < CONVERGED and dis < AGREE
     row.update(X=f"{math.sqrt(A / math.pi):.5f}",
                Fhat=f"{(0.5 * (F_fb + F_E) if dis < AGREE else F_E):.5f}",
                Fhat_force_balance=f"{F_fb:.5f}", Fhat_energy=f"{F_E:.5f}",
                rel_disagreement=f"{dis:.5f}", trusted=int(trusted),
-               energy_rechange=f"{rechange:.2e}", sym_multiplier=f"{sym:.1e}",
+               energy_rechange=f"{rechange:.2e}",
                topology_ok=int(topo))
     return row
 
