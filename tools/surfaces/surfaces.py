@@ -217,8 +217,13 @@ def topology_ok(mesh, verts, faces):
     tol = 1e-6
     gb_v = {v for colour, *vs in faces if colour == em.GB for v in vs}
     if mesh.lattice == "bcc":
-        # Open pores: the contact stays inside the hexagon (off the wedge's faces z = 0, x = h).
-        return all(verts[v][2] > tol and verts[v][0] < h - tol for v in gb_v)
+        # Open pores: the contact stays inside the hexagon (off the wedge's faces z = 0, x = h),
+        # and neither grain reaches the face where its second neighbour's mirror image begins
+        # (grain 1 at x = h, grain 2 at z = 0: nothing holds the free surfaces inside).
+        free1 = {v for colour, *vs in faces if colour == em.FREE1 for v in vs}
+        free2 = {v for colour, *vs in faces if colour == em.FREE2 for v in vs}
+        return (all(verts[v][2] > tol and verts[v][0] < h - tol for v in gb_v) and
+                all(verts[v][0] < h - tol for v in free1) and all(verts[v][2] > tol for v in free2))
     on_two_walls = [v for v in gb_v if sum(abs(verts[v][k] - h) < tol for k in range(3)) >= 2]
     if mesh.branch == "open_pores":
         return not on_two_walls  # GB discs do not touch

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Coarse, fast check of the generator (CTest: surfaces.coarse_psi60): two sc cells at two mesh
-refinements against the shipped psi60.csv (refinement 4). About 10-20 s of CPU."""
+"""Coarse, fast check of the generator (CTest: surfaces.coarse_psi60): two sc cells at refinement 2
+and the bcc wedge at refinement 1 against the shipped psi60.csv (refinement 4). About 20 s of CPU."""
 import os
 import shutil
 import sys
@@ -11,8 +11,8 @@ sys.path.insert(0, HERE)
 import surfaces  # noqa: E402
 
 SHIPPED = os.path.join(HERE, "..", "..", "solver", "data", "psi60.csv")
-# The issue's acceptance bound for a regenerated table; refinement 2 is within 0.06 % (1.90) and
-# 0.02 % (1.69) of the shipped values (docs/surfaces.md, refinement study).
+# The issue's acceptance bound for a regenerated table; sc refinement 2 is within 0.06 % (1.90) and
+# 0.02 % (1.69) of the shipped values, bcc refinement 1 at 1.82 within 0.04 % (docs/surfaces.md).
 TOL = 0.003
 
 
@@ -24,8 +24,8 @@ class CoarsePsi60(unittest.TestCase):
                                "(tools/install-deps.sh does)")
         cls.ref = {(r["lattice"], r["branch"], r["s"]): r for r in surfaces.read_csv(SHIPPED)}
 
-    def check(self, lattice, branch, s):
-        row = surfaces.compute_point(lattice, branch, s, 60.0, 2)
+    def check(self, lattice, branch, s, refine=2):
+        row = surfaces.compute_point(lattice, branch, s, 60.0, refine)
         ref = self.ref[(lattice, branch, f"{s:.4f}")]
         self.assertEqual(ref["trusted"], "1")
         self.assertEqual(row["topology_ok"], 1, row)
@@ -40,6 +40,10 @@ class CoarsePsi60(unittest.TestCase):
 
     def test_sc_closed_pores(self):
         self.check("sc", "closed_pores", 1.69)
+
+    def test_bcc_end_of_branch(self):
+        # s = 1.82: the last trusted bcc row, where F_hat is steepest (the hardest point).
+        self.check("bcc", "open_pores", 1.82, refine=1)
 
     def test_compare_matches_rows_by_s(self):
         rows = [dict(r) for r in surfaces.read_csv(SHIPPED)]
