@@ -30,7 +30,9 @@ endforeach()
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 add_test(NAME surfaces.coarse_psi60
          COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/surfaces/test_surfaces.py)
-set_tests_properties(surfaces.coarse_psi60 PROPERTIES TIMEOUT 300)
+# ~15 s of CPU (sc x2 at refinement 2, bcc at refinement 1); the wall time on a loaded shared
+# machine was 5 min for the bcc case alone at load 15, hence the generous timeout.
+set_tests_properties(surfaces.coarse_psi60 PROPERTIES TIMEOUT 900)
 
 # A real one-node SLURM cluster (munged, slurmctld, slurmd on localhost) running a sharded
 # campaign (docs/slurm.md); exit 77 (no root, or slurm-wlm/munge missing) shows as skipped.
