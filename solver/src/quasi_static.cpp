@@ -337,30 +337,26 @@ void QuasiStaticSystem::factor_incomplete() {
   for (long f : fallback) ic_fallback_rows += f;
 }
 
-// z = P^-1 r with P = (D~ + L) D~^-1 (D~ + L^T) per range: forward y_i = D~_i^-1 (r_i - sum_{o<i}
-// K_io y_o), then backward z_i = y_i - D~_i^-1 sum_{o>i} K_io z_o (y held in z).
+// z = P^-1 r with P = (D~ + L) D~^-1 (D~ + L^T), each range on its own: forward
+// y_i = D~_i^-1 (r_i - sum_{o<i} K_io y_o), then backward z_i = y_i - D~_i^-1 sum_{o>i} K_io z_o
+// (y held in z).
 void QuasiStaticSystem::precondition_incomplete(const double* r, double* z) const {
   const long ranges = (n_ + ic_range - 1) / ic_range;
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (long g = 0; g < ranges; ++g) {
     const int r0 = static_cast<int>(g * ic_range), r1 = std::min(n_, r0 + ic_range);
     for (int i = r0; i < r1; ++i) {
-      Eigen::Matrix<double, 6, 1> acc = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(r + 6 * i);
+      Eigen::Matrix<double, 6, 1> acc = Eigen::Matrix<double, 6, 1>::Zero();
       for (int k = inc_start_[i]; k < inc_start_[i + 1]; ++k) {
         const ContactRow& row = rows_[inc_[k] & 0x7fffffff];
         const bool jside = inc_[k] < 0;
         const int o = jside ? row.i : row.j;
         if (o >= i || o < r0) continue;
-        RowSide si = row_side(row, jside);
-        si.s = -si.s, si.a = -si.a;  // subtract
-        add_coupling(row, si, row_side(row, !jside), z + 6 * o, acc.data());
+        add_coupling(row, row_side(row, jside), row_side(row, !jside), z + 6 * o, acc.data());
       }
-      Eigen::Map<Eigen::Matrix<double, 6, 1>>(z + 6 * i).noalias() = dinv_[i] * acc;
+      Eigen::Map<Eigen::Matrix<double, 6, 1>>(z + 6 * i).noalias() =
+          dinv_[i] * (Eigen::Map<const Eigen::Matrix<double, 6, 1>>(r + 6 * i) - acc);
     }
-  }
-#pragma omp parallel for num_threads(threads) schedule(static)
-  for (long g = 0; g < ranges; ++g) {
-    const int r0 = static_cast<int>(g * ic_range), r1 = std::min(n_, r0 + ic_range);
     for (int i = r1 - 1; i >= r0; --i) {
       Eigen::Matrix<double, 6, 1> acc = Eigen::Matrix<double, 6, 1>::Zero();
       for (int k = inc_start_[i]; k < inc_start_[i + 1]; ++k) {
@@ -559,6 +555,14 @@ struct generic_product_impl<sinter::KOperator, Rhs, SparseShape, DenseShape, Gem
 }  // namespace Eigen::internal
 
 namespace sinter {
+void remove_mean_translation(Eigen::VectorXd& q, int n) {
+  if (n <= 0) return;
+  Vec3 mean = Vec3::Zero();
+  for (int i = 0; i < n; ++i) mean += q.segment<3>(6 * i);
+  mean /= n;
+  for (int i = 0; i < n; ++i) q.segment<3>(6 * i) -= mean;
+}
+
 SolveReport solve(const QuasiStaticSystem& sys, Eigen::VectorXd& q, double tolerance,
                   int max_iterations, const ParticlePreconditioner* direct) {
   SolveReport rep;
@@ -571,23 +575,13 @@ SolveReport solve(const QuasiStaticSystem& sys, Eigen::VectorXd& q, double toler
   if (q.size() != sys.dofs()) q.setZero(sys.dofs());
   // Project out the mean translation of the guess (the null mode without drag).
   const int n = sys.particles();
-  if (n > 0) {
-    Vec3 mean = Vec3::Zero();
-    for (int i = 0; i < n; ++i) mean += q.segment<3>(6 * i);
-    mean /= n;
-    for (int i = 0; i < n; ++i) q.segment<3>(6 * i) -= mean;
-  }
+  remove_mean_translation(q, n);
   Eigen::VectorXd x = cg.solveWithGuess(sys.rhs(), q);
   rep.iterations = static_cast<int>(cg.iterations());
   rep.residual = cg.error();
   rep.converged = cg.info() == Eigen::Success;
   rep.finite = x.allFinite();
-  if (n > 0 && rep.finite) {
-    Vec3 mean = Vec3::Zero();
-    for (int i = 0; i < n; ++i) mean += x.segment<3>(6 * i);
-    mean /= n;
-    for (int i = 0; i < n; ++i) x.segment<3>(6 * i) -= mean;
-  }
+  if (rep.finite) remove_mean_translation(x, n);
   q = std::move(x);
   return rep;
 }

@@ -54,13 +54,6 @@ Eigen::VectorXd Simulation::Impl::generalised_force(const Eigen::VectorXd& qs) c
   return sys.rhs() - kq;
 }
 
-void Simulation::Impl::remove_mean_translation(Eigen::VectorXd& qs) const {
-  Vec3 mean = Vec3::Zero();
-  for (int i = 0; i < n; ++i) mean += qs.segment<3>(6 * i);
-  mean /= std::max(1, n);
-  for (int i = 0; i < n; ++i) qs.segment<3>(6 * i) -= mean;
-}
-
 // One force evaluation per step (the usual DEM form of velocity Verlet with velocity-dependent
 // forces): q holds the latest (half-step) velocities, f = b(x_n) - K(x_n) q,
 //   q <- q + dt M^-1 f,   x <- x + dt q.
@@ -84,7 +77,7 @@ bool Simulation::Impl::explicit_step() {
   if (!dt_ok(dt)) return false;
   compute_masses(dt);
   Eigen::VectorXd q1 = q + dt * inv_mass.cwiseProduct(generalised_force(q));
-  remove_mean_translation(q1);
+  remove_mean_translation(q1, n);
   if (!q1.allFinite())
     return fail(Failure::non_finite, "explicit step produced non-finite velocities (dt = " + std::to_string(dt) + " s)");
   // Inertia ratio: |M dq/dt| over |b| on all degrees of freedom, torques scaled by 1/r_i and the

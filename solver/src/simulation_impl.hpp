@@ -448,7 +448,6 @@ struct Simulation::Impl {
   double inertia_ratio = 0;  // |M dq/dt| / |b| of the last explicit step (a sample field)
   void compute_masses(double dt);
   Eigen::VectorXd generalised_force(const Eigen::VectorXd& qs) const;
-  void remove_mean_translation(Eigen::VectorXd& qs) const;
   bool explicit_step();
 
   // ---- checkpoint ----

@@ -117,6 +117,10 @@ struct SolveReport {
   bool finite = true;
 };
 
+// Subtracts the mean particle translation from q (6 unknowns per particle, n particles, then
+// the box): the null mode of K without drag.
+void remove_mean_translation(Eigen::VectorXd& q, int n);
+
 class ParticlePreconditioner;
 // Preconditioned conjugate gradient (Eigen) on the matrix-free operator, warm-started from q.
 // The preconditioner is `direct` (on the particle unknowns; the box keeps its diagonal) when
