@@ -46,34 +46,27 @@ int print_status(const std::string& db_path, const std::string& only_study) {
   auto& d = store.db();
   return d.read([&] {
     std::printf("db: %s\n", db_path.c_str());
-    auto st = d.prepare("SELECT name, path FROM study ORDER BY registered_at, name");
     int shown = 0;
-    while (st.step()) {
-      std::string name = st.text(0);
+    for (const auto& study : store.studies()) {
+      const std::string& name = study.name;
       if (!only_study.empty() && name != only_study) continue;
       ++shown;
       const StatusCounts counts = store.counts(name);
       // ETA on as many slots as are busy now (the engine's job count is not stored).
       const auto eta = store.eta_s(name, static_cast<int>(std::max(1L, counts.running)));
-      std::printf("study %s (%s): %s%s\n", name.c_str(), st.text(1).c_str(), status_text(counts).c_str(),
+      std::printf("study %s (%s): %s%s\n", name.c_str(), study.path.c_str(), status_text(counts).c_str(),
                   eta ? fmt::format("  ETA {}", fmt_duration(*eta)).c_str() : "");
-      auto r = d.prepare(
-          "SELECT run_id, axes, status, attempts, progress_t_s, progress_density, "
-          "progress_mean_z, (julianday('now') - julianday(heartbeat_at)) * 86400, "
-          "failure_class, failure_message FROM runs WHERE study = ? AND status IN "
-          "('running','failed','interrupted') ORDER BY status, ordinal");
-      r.bind(1, name);
-      while (r.step()) {
-        std::string status = r.text(2);
-        if (status == "running")
+      for (const auto& r : store.unfinished_runs(name)) {
+        if (r.status == "running")
           std::printf("  running %s  %s  attempt %lld  t=%.4g s  density %.4f  Z %.3f  heartbeat %s\n",
-                      short_id(r.text(0)).c_str(), axes_text(r.text(1)).c_str(),
-                      static_cast<long long>(r.int64(3)), r.real(4), r.real(5), r.real(6),
-                      ago(r.real(7)).c_str());
+                      short_id(r.run_id).c_str(), axes_text(r.axes).c_str(),
+                      static_cast<long long>(r.attempts), r.progress_t_s, r.progress_density,
+                      r.progress_mean_z, ago(r.heartbeat_age_s).c_str());
         else
-          std::printf("  %-11s %s  %s  attempt %lld  %s: %s\n", status.c_str(),
-                      short_id(r.text(0)).c_str(), axes_text(r.text(1)).c_str(),
-                      static_cast<long long>(r.int64(3)), r.text(8).c_str(), r.text(9).c_str());
+          std::printf("  %-11s %s  %s  attempt %lld  %s: %s\n", r.status.c_str(),
+                      short_id(r.run_id).c_str(), axes_text(r.axes).c_str(),
+                      static_cast<long long>(r.attempts), r.failure_class.c_str(),
+                      r.failure_message.c_str());
       }
     }
     if (shown == 0)
@@ -283,9 +276,7 @@ void register_campaign(CLI::App& app) {
       if (path.empty()) throw InputError("campaign verify: give --db PATH or a STUDY file");
       Store store(Db::open(path, OpenMode::read_only));
       auto problems = store.verify();
-      auto st = store.db().prepare("SELECT count(*) FROM task WHERE kind = 'run' AND status = 'done'");
-      st.step();
-      long done = static_cast<long>(st.int64(0));
+      const long done = store.done_runs();
       for (const auto& p : problems) std::printf("%s: %s\n", path.c_str(), p.c_str());
       if (!problems.empty()) throw CLI::RuntimeError(1);
       std::printf("%s: ok (integrity_check ok; %ld done runs, each with curve, summary and provenance)\n",

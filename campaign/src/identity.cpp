@@ -6,7 +6,6 @@
 //    "params" (resolved, execution-only keys removed), "packing" (run: the packing's id),
 //    "tables" (run: SHA-256 of the equilibrium-surface table file's bytes)};
 //  - a packing read from a file: SHA-256 of {"sha256": the file's digest, "source": "file"}.
-#include <openssl/evp.h>
 
 #include <cmath>
 #include <stdexcept>
@@ -81,19 +80,6 @@ std::string canonical_json(const nlohmann::json& j) {
   return out;
 }
 
-std::string sha256_hex(const std::string& bytes) {
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  if (EVP_Digest(bytes.data(), bytes.size(), md, &len, EVP_sha256(), nullptr) != 1)
-    throw std::runtime_error("sha256_hex: OpenSSL EVP_Digest failed");
-  static const char* hex = "0123456789abcdef";
-  std::string out;
-  for (unsigned i = 0; i < len; ++i) {
-    out += hex[md[i] >> 4];
-    out += hex[md[i] & 15];
-  }
-  return out;
-}
 
 std::string packing_identity(const nlohmann::json& packing_params,
                              const std::string& generator_version) {

@@ -222,13 +222,9 @@ void Engine::draw_progress(bool force) {
     if (ch.task.kind == TaskKind::run)
       if (auto d = store_.progress_density(ch.task.id)) densities += fmt::format(" {:.3f}", *d);
   if (!densities.empty()) densities = "  density" + densities;
-  auto st = store_.db().prepare(
-      "SELECT count(*), total(status = 'done') FROM task WHERE id IN (SELECT r.packing_id FROM "
-      "member m JOIN task r ON r.id = m.run_id WHERE m.study = ?)");
-  st.bind(1, study_.name);
+  const auto pk = store_.packing_counts(study_.name);
   std::string packings;
-  if (st.step() && st.int64(0) > static_cast<std::int64_t>(st.real(1)))
-    packings = fmt::format("  packings {}/{}", static_cast<long>(st.real(1)), st.int64(0));
+  if (pk.total > pk.done) packings = fmt::format("  packings {}/{}", pk.done, pk.total);
   std::string line = fmt::format("[{}] {}{}{}  ETA {}", study_.name, status_text(c), packings, densities, eta);
   if (tty_)
     std::fprintf(stderr, "\r\033[K%s", line.c_str());
@@ -448,12 +444,7 @@ void Engine::finish(Child& c, int status, const rusage& ru) {
   }
   if (o.status.empty()) {
     // A failure: retry if the class allows and attempts remain (interruptions do not count).
-    int failures = 0;
-    {
-      auto st = store_.db().prepare("SELECT failures FROM task WHERE id = ?");
-      st.bind(1, c.task.id);
-      if (st.step()) failures = static_cast<int>(st.int64(0));
-    }
+    const int failures = store_.failures(c.task.id);
     o.status = retryable && failures + 1 < o_.max_attempts ? "queued" : "failed";
   }
   ProvenanceInfo prov = prov_;
@@ -660,10 +651,7 @@ CampaignReport run_shard(const CampaignOptions& o, const Study& full) {
   fs::create_directories(paths.local_work / "runs");
   fs::create_directories(paths.local_work / "packings");
   store.register_study(study);
-  if (o.retry_failed)
-    store.db().write([&] {
-      store.db().prepare("UPDATE task SET status = 'queued', failures = 0 WHERE status = 'failed'").run();
-    });
+  if (o.retry_failed) store.requeue_failed();  // the shard db holds this study's tasks only
   // The shard is ours alone: whatever is 'running' in it was left by an earlier task.
   int taken = store.interrupt_running("the array task that ran it ended; resumed from its checkpoint");
   if (taken > 0 && !o.quiet)
@@ -717,15 +705,7 @@ CampaignReport run_campaign(const CampaignOptions& o) {
   fs::create_directories(fs::path(workdir) / "packings");
 
   store->register_study(study);
-  if (o.retry_failed) {
-    store->db().write([&] {
-      store->db().prepare(
-          "UPDATE task SET status = 'queued', failures = 0 WHERE status = 'failed' AND "
-          "(id IN (SELECT run_id FROM member WHERE study = ?1) OR id IN (SELECT r.packing_id "
-          "FROM member m JOIN task r ON r.id = m.run_id WHERE m.study = ?1))")
-          .bind(1, study.name).run();
-    });
-  }
+  if (o.retry_failed) store->requeue_failed(study.name);
   const Owner me = current_owner();
   int taken = store->take_over_dead(me);
   if (taken > 0 && !o.quiet)

@@ -711,6 +711,63 @@ std::optional<double> Store::progress_density(const std::string& run_id) {
   return st.real(0);
 }
 
+Store::PackingCounts Store::packing_counts(const std::string& study) {
+  auto st = db_.prepare(
+      "SELECT count(*), total(status = 'done') FROM task WHERE id IN (SELECT r.packing_id FROM "
+      "member m JOIN task r ON r.id = m.run_id WHERE m.study = ?)");
+  st.bind(1, study);
+  PackingCounts c;
+  if (st.step()) c = {static_cast<long>(st.int64(0)), static_cast<long>(st.real(1))};
+  return c;
+}
+
+int Store::failures(const std::string& task_id) {
+  auto st = db_.prepare("SELECT failures FROM task WHERE id = ?");
+  st.bind(1, task_id);
+  return st.step() ? static_cast<int>(st.int64(0)) : 0;
+}
+
+void Store::requeue_failed(const std::string& study) {
+  db_.write([&] {
+    if (study.empty()) {
+      db_.exec("UPDATE task SET status = 'queued', failures = 0 WHERE status = 'failed'");
+      return;
+    }
+    db_.prepare(
+           "UPDATE task SET status = 'queued', failures = 0 WHERE status = 'failed' AND "
+           "(id IN (SELECT run_id FROM member WHERE study = ?1) OR id IN (SELECT r.packing_id "
+           "FROM member m JOIN task r ON r.id = m.run_id WHERE m.study = ?1))")
+        .bind(1, study).run();
+  });
+}
+
+long Store::done_runs() {
+  auto st = db_.prepare("SELECT count(*) FROM task WHERE kind = 'run' AND status = 'done'");
+  st.step();
+  return static_cast<long>(st.int64(0));
+}
+
+std::vector<Store::StudyEntry> Store::studies() {
+  std::vector<StudyEntry> out;
+  auto st = db_.prepare("SELECT name, path FROM study ORDER BY registered_at, name");
+  while (st.step()) out.push_back({st.text(0), st.text(1)});
+  return out;
+}
+
+std::vector<Store::RunState> Store::unfinished_runs(const std::string& study) {
+  std::vector<RunState> out;
+  auto r = db_.prepare(
+      "SELECT run_id, axes, status, attempts, progress_t_s, progress_density, "
+      "progress_mean_z, (julianday('now') - julianday(heartbeat_at)) * 86400, "
+      "failure_class, failure_message FROM runs WHERE study = ? AND status IN "
+      "('running','failed','interrupted') ORDER BY status, ordinal");
+  r.bind(1, study);
+  while (r.step())
+    out.push_back({r.text(0), r.text(1), r.text(2), r.int64(3), r.real(4), r.real(5), r.real(6),
+                   r.real(7), r.text(8), r.text(9)});
+  return out;
+}
+
 std::optional<ClaimedTask> Store::claim_next(const std::string& study, const Owner& me) {
   return db_.write([&]() -> std::optional<ClaimedTask> {
     const std::vector<Expected> left = expected_costs(study);

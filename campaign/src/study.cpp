@@ -2,7 +2,6 @@
 // Precedence of run parameters: defaults < "base" < axis values < matching "overrides" (in order).
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <sstream>
 
@@ -145,13 +144,14 @@ class StudyBuilder {
     }
     auto it = table_sha_.find(path);
     if (it != table_sha_.end()) return it->second;
-    std::ifstream in(path, std::ios::binary);
-    if (!in)
+    std::string bytes;
+    try {
+      bytes = read_file_bytes(path, kMaxJsonFileBytes, "equilibrium-surface table");
+    } catch (const InputError& e) {
       throw JsonError(run_where, "/model/table_path (resolved parameters)",
-                      "cannot read the equilibrium-surface table " + path);
-    std::ostringstream bytes;
-    bytes << in.rdbuf();
-    return table_sha_[path] = sha256_hex(bytes.str());
+                      "cannot read the equilibrium-surface table " + path + " (" + e.what() + ")");
+    }
+    return table_sha_[path] = sha256_hex(bytes);
   }
 
   std::size_t replicate_axis() const { return axes_.size(); }  // pseudo-axis index

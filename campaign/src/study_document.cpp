@@ -1,12 +1,10 @@
 #include "study_document.hpp"
 
 #include <cstdlib>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <set>
-#include <sstream>
 #include <valijson/adapters/nlohmann_json_adapter.hpp>
 #include <valijson/schema.hpp>
 #include <valijson/schema_parser.hpp>
@@ -15,6 +13,7 @@
 #include <vector>
 
 #include "json_reader.hpp"
+#include "sinter/binary_io.hpp"
 
 namespace sinter::campaign::detail {
 
@@ -35,11 +34,13 @@ std::string stack_pointer(const std::vector<Frame>& stack) {
 }
 
 nlohmann::json read_json_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot read the schema file (set SINTER_SCHEMA_DIR?)");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return nlohmann::json(parse_json_text(ss.str(), path));
+  std::string text;
+  try {
+    text = read_file_bytes(path, kMaxJsonFileBytes, "schema file");
+  } catch (const InputError& e) {
+    throw InputError(std::string(e.what()) + " (the schema file; set SINTER_SCHEMA_DIR?)");
+  }
+  return nlohmann::json(parse_json_text(text, path));
 }
 
 // valijson's context is {"<root>", "[key]", "[0]", ...}.

@@ -9,12 +9,24 @@
 
 namespace sinter {
 
-std::string sha256_bytes(const std::string& data) {
+std::string sha256_bytes(const char* data, std::size_t size) {
   unsigned char md[EVP_MAX_MD_SIZE];
   unsigned int len = 0;
-  if (!EVP_Digest(data.data(), data.size(), md, &len, EVP_sha256(), nullptr))
+  if (!EVP_Digest(data, size, md, &len, EVP_sha256(), nullptr) || len != 32)
     throw std::runtime_error("SHA-256 failed (OpenSSL)");
   return std::string(reinterpret_cast<const char*>(md), len);
+}
+
+std::string sha256_bytes(const std::string& data) { return sha256_bytes(data.data(), data.size()); }
+
+std::string sha256_hex(const std::string& data) {
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (unsigned char c : sha256_bytes(data)) {
+    out += hex[c >> 4];
+    out += hex[c & 15];
+  }
+  return out;
 }
 
 ByteReader::ByteReader(std::string data, std::string what, bool has_checksum)

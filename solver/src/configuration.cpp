@@ -4,7 +4,6 @@
 #include "sinter/binary_io.hpp"
 
 #include <fcntl.h>
-#include <openssl/evp.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -24,17 +23,6 @@ static_assert(std::endian::native == std::endian::little, "the .sinp format is w
 constexpr char kMagic[8] = {'S', 'I', 'N', 'T', 'E', 'R', 'P', 'K'};
 constexpr std::uint32_t kVersion = 1;
 constexpr std::size_t kDigest = 32;
-
-std::string sha256(const char* data, std::size_t n) {
-  unsigned char out[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
-  const bool ok = ctx && EVP_DigestInit_ex(ctx, EVP_sha256(), nullptr) == 1 &&
-                  EVP_DigestUpdate(ctx, data, n) == 1 && EVP_DigestFinal_ex(ctx, out, &len) == 1;
-  EVP_MD_CTX_free(ctx);
-  if (!ok || len != kDigest) throw std::runtime_error("SHA-256 computation failed (OpenSSL)");
-  return std::string(reinterpret_cast<char*>(out), len);
-}
 
 template <class T>
 void put(std::string& b, T v) {
@@ -86,7 +74,7 @@ Configuration parse_binary(const std::string& b, const std::string& path) {
   if (b.size() < sizeof kMagic + kDigest)
     throw InputError(path + ": truncated .sinp file (" + std::to_string(b.size()) + " bytes)");
   const std::size_t body = b.size() - kDigest;
-  if (sha256(b.data(), body) != b.substr(body))
+  if (sha256_bytes(b.data(), body) != b.substr(body))
     throw InputError(path + ": SHA-256 checksum mismatch: the file is corrupt or truncated");
   Reader r{b, sizeof kMagic, body, path};
   const auto version = r.get<std::uint32_t>("version");
@@ -347,7 +335,7 @@ void write_configuration_binary(const Configuration& c, const std::string& path)
     put_str(b, k);
     put_str(b, v);
   }
-  b += sha256(b.data(), b.size());
+  b += sha256_bytes(b.data(), b.size());
   write_file_atomic(path, b);
 }
 

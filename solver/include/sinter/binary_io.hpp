@@ -16,7 +16,10 @@ namespace sinter {
 template <class T>
 inline constexpr bool kBytewise = std::is_standard_layout_v<T> && std::is_trivially_destructible_v<T>;
 
-std::string sha256_bytes(const std::string& data);  // 32 raw bytes
+// SHA-256 (OpenSSL), the one implementation: checkpoints, packings, ids, file digests.
+std::string sha256_bytes(const char* data, std::size_t size);  // 32 raw bytes
+std::string sha256_bytes(const std::string& data);
+std::string sha256_hex(const std::string& data);  // 64 lowercase hex digits
 
 class ByteWriter {
  public:
@@ -82,7 +85,7 @@ class ByteReader {
 
 // Limits on what the readers accept (bytes). A file over its limit is refused before it is read
 // to the end, so a wrong path (/dev/zero, a huge log) cannot exhaust memory.
-inline constexpr std::uint64_t kMaxJsonFileBytes = 16ull << 20;     // study, parameters, progress
+inline constexpr std::uint64_t kMaxJsonFileBytes = 16ull << 20;     // study, parameters, progress, schemas, tables
 inline constexpr std::uint64_t kMaxResultFileBytes = 1ull << 30;    // a child's result.json
 inline constexpr std::uint64_t kMaxPackingFileBytes = 16ull << 30;  // .sinp / extended XYZ
 inline constexpr std::uint64_t kMaxCheckpointBytes = 64ull << 30;   // checkpoints

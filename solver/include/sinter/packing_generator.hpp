@@ -27,6 +27,10 @@ enum class SizeDistribution { mono, lognormal };
 // schemas (studies/schema/*.json, checked by test_params_json) must agree.
 inline constexpr double kMinContactEta = 1, kMaxContactEta = 1.2;
 
+// Part of every packing's identity (campaign/identity.cpp): bump it when generate_packing's
+// output for given parameters changes.
+inline constexpr const char* kPackingGeneratorVersion = "4";  // 2: soft inflation, extended attraction; 3: faster force pass and list (new bits); 4: looser step-2b relaxation, creep-started extended pull, culled list cells
+
 struct PackingParams {
   long n_particles = 1000;
   double density = 0.556;               // requested relative density; the box follows from it

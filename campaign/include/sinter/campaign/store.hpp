@@ -212,6 +212,30 @@ class Store {
   // The density a running run last reported (its heartbeat), if any.
   std::optional<double> progress_density(const std::string& run_id);
 
+  // (Plain SELECTs too, for the engine's status line and `campaign status` / `verify`.)
+  struct PackingCounts {
+    long total = 0, done = 0;
+  };
+  PackingCounts packing_counts(const std::string& study);  // the packings of the study's runs
+  int failures(const std::string& task_id);  // failed attempts counted so far (0: no such task)
+  long done_runs();                          // of every study
+  struct StudyEntry {
+    std::string name, path;
+  };
+  std::vector<StudyEntry> studies();  // in registration order
+  struct RunState {
+    std::string run_id, axes, status;
+    std::int64_t attempts = 0;
+    double progress_t_s = 0, progress_density = 0, progress_mean_z = 0;  // NaN: none yet
+    double heartbeat_age_s = 0;                                          // NaN: none yet
+    std::string failure_class, failure_message;
+  };
+  // The study's runs that are running, failed or interrupted, by status, then study order.
+  std::vector<RunState> unfinished_runs(const std::string& study);
+  // Requeues the failed tasks (their failures reset) of `study` (its runs and their packings),
+  // or of the whole store when `study` is empty. One write transaction.
+  void requeue_failed(const std::string& study = {});
+
   // Claims the next task of `study` for `me`, longest expected first: a packing counts with the
   // longest of its unfinished runs (they wait on it), a run is claimable once its packing is
   // done; equal keys go in study order. Atomic (UPDATE ... WHERE status IN (...) under BEGIN IMMEDIATE),

@@ -6,15 +6,15 @@
 #include <string>
 #include <vector>
 
+#include "sinter/binary_io.hpp"
 #include "sinter/configuration.hpp"
 #include "sinter/packing_generator.hpp"
 #include "sinter/params.hpp"
 
 namespace sinter::campaign {
 
-// Part of every packing's identity; bump when the generator's output for given params changes.
-// (Belongs beside generate_packing in the solver; kept here until the solver declares one.)
-inline constexpr const char* kPackingGeneratorVersion = "4";  // 2: soft inflation, extended attraction; 3: faster force pass and list (new bits); 4: looser step-2b relaxation, creep-started extended pull, culled list cells
+using sinter::kPackingGeneratorVersion;  // sinter/packing_generator.hpp
+
 
 // Stage 1: a packing, identified by its own resolved generator parameters (seed included), so
 // that every run on the same sample (both model variants, say) shares one packing.
@@ -74,7 +74,7 @@ nlohmann::json to_json(const PackingParams& p);
 // round-trip form, so 1 and 1.0 are one value) and SHA-256. "threads" is left out of both ids:
 // it is an execution setting, and changing the core count must not rerun a campaign.
 std::string canonical_json(const nlohmann::json& j);
-std::string sha256_hex(const std::string& bytes);
+using sinter::sha256_hex;  // sinter/binary_io.hpp
 std::string packing_identity(const nlohmann::json& packing_params,
                              const std::string& generator_version = kPackingGeneratorVersion);
 // A packing read from a file: its identity is its content, not where it lies.
