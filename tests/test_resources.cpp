@@ -121,6 +121,8 @@ TEST(Resources, TooManyOpenFilesGivesTheResourceExit) {
   std::vector<std::string> args{SINTER_BINARY, "campaign", "run-one", "--params", t.file("r.json"), "--packing",
                                 packing, "--dir", dir.string(), "--threads", "1"};
   const std::string log = t.file("stderr.txt");
+  const std::string suppressions = t.file("ubsan.supp");
+  write_text(suppressions, "vptr:*\n");
   const pid_t pid = fork();
   if (pid == 0) {
     // Exactly stdin, stdout and stderr open, whatever the test process holds.
@@ -128,9 +130,17 @@ TEST(Resources, TooManyOpenFilesGivesTheResourceExit) {
         !std::freopen(log.c_str(), "w", stderr))
       _exit(126);
     ::close_range(3, ~0U, 0);
-    // In an ASan build LeakSanitizer's check at exit needs descriptors too: off for this run.
-    const char* given = std::getenv("ASAN_OPTIONS");
-    ::setenv("ASAN_OPTIONS", (given && *given ? std::string(given) + ":" : std::string()).append("detect_leaks=0").c_str(), 1);
+    // In an ASan + UBSan build the sanitizers' own checks need descriptors: LeakSanitizer's at
+    // exit, and UBSan's vptr check, which tests that memory is readable through a pipe(2) and,
+    // when the pipe cannot be made, reports every polymorphic object as having an invalid vptr
+    // (first in CLI11's App constructor). Both are off for this child only (a suppression of
+    // every vptr report); the same command runs with every check below, without the limit.
+    const auto append = [](const char* name, const std::string& option) {
+      const char* given = std::getenv(name);
+      ::setenv(name, (given && *given ? std::string(given) + ":" : std::string()).append(option).c_str(), 1);
+    };
+    append("ASAN_OPTIONS", "detect_leaks=0");
+    append("UBSAN_OPTIONS", "suppressions=" + suppressions);
     const rlimit four{4, 4};
     if (::setrlimit(RLIMIT_NOFILE, &four) != 0) _exit(125);
     std::vector<char*> argv;

@@ -44,15 +44,20 @@ std::vector<std::string> curve_rows(const std::string& db_path) {
 // ends done exactly once, its solver started from zero once, no duplicate samples, integrity ok.
 TEST(Resume, EngineKilledAtTenRandomMomentsThenResumed) {
   TempDir t("resume");
-  std::mt19937 rng(20261214);
-  std::uniform_real_distribution<double> delay_s(0.05, 1.5);
   const long runs = 8;  // 2 replicates x Z0 {4,5} x both variants, 4 packings
   // The same campaign without interruptions: resumed runs must reproduce it exactly (threads = 1
   // and restores are exact, so the comparison is bitwise).
   const std::string ref_study = t.file("kill.json"), ref_db = t.file("reference.db");
   write_text(ref_study, tiny_study_json("kill", 2, 0.82));
+  const auto ref_start = std::chrono::steady_clock::now();
   auto ref = run_sinter(run_args(ref_study, ref_db, {"--quiet"}), t.path);
   ASSERT_EQ(ref.exit_code, 0) << ref.err;
+  // Kill moments as fractions of the uninterrupted campaign's wall time, so that they fall
+  // inside it on a fast machine and after the first checkpoints on a slow one (a sanitizer
+  // build, a loaded machine).
+  const double ref_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - ref_start).count();
+  std::mt19937 rng(20261214);
+  std::uniform_real_distribution<double> delay_s(0.02 * ref_s, 0.6 * ref_s);
   const auto reference = curve_rows(ref_db);
   int kills = 0, rounds = 0, resumes = 0;
   // On a loaded machine the first kills may all land before any run's first checkpoint: then
@@ -97,7 +102,8 @@ TEST(Resume, EngineKilledAtTenRandomMomentsThenResumed) {
     EXPECT_EQ(again.exit_code, 0) << again.err;
     EXPECT_NE(again.err.find("0 processes started"), std::string::npos) << again.err;
   }
-  std::printf("%d kills over %d rounds; %d resumes from checkpoints\n", kills, rounds, resumes);
+  std::printf("%d kills over %d rounds; %d resumes from checkpoints; uninterrupted campaign %.2f s\n", kills,
+              rounds, resumes, ref_s);
   EXPECT_GE(kills, 10);
   // The kills hit running solvers, which continued from their checkpoints (not from zero).
   EXPECT_GT(resumes, 0);

@@ -2,10 +2,9 @@
 # Builds everything and runs the whole test suite (CTest over GoogleTest), twice: the second
 # pass in a shuffled order, so that a test that depends on another's files or on the order
 # fails here rather than now and then. Then, once those pass, the race check of the OpenMP paths
-# under ThreadSanitizer (tools/tsan.sh). AddressSanitizer + UBSan (tools/asan.sh) is not in this
-# command yet: its first clean-clone run took 14 min of tests alone on a loaded machine and two
-# of its tests failed (docs/reliability.md, "Sanitizers"). Each step prints its wall and CPU time,
-# to keep the whole within the 30-minute CI budget.
+# under ThreadSanitizer (tools/tsan.sh) and the suite without its long physics checks under
+# AddressSanitizer + UBSan (tools/asan.sh; docs/reliability.md, "Sanitizers"). Each step prints
+# its wall and CPU time, to keep the whole within the 30-minute CI budget.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tick=$(getconf CLK_TCK)
@@ -22,3 +21,4 @@ step bash tools/build.sh
 step ctest --preset release -j2 "$@"
 step ctest --preset release -j2 --schedule-random "$@"
 step bash tools/tsan.sh
+step bash tools/asan.sh
