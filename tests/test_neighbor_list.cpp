@@ -2,9 +2,11 @@
 // several affine scalings (the shrinking box) of a random log-normal packing (radius ratio ~6).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include "sinter/neighbor_list.hpp"
+#include "sinter/neighbor_search.hpp"
 #include "support/lattices.hpp"
 
 using namespace sinter;
@@ -60,4 +62,108 @@ TEST(NeighborList, SmallBoxFewCells) {
   list.find_contacts(c.position_m, c.radius_m, c.box_m, fast, 1);
   EXPECT_EQ(ids(fast), ids(brute_force_contacts(c.position_m, c.radius_m, c.box_m, 1.008)));
   EXPECT_EQ(fast.size(), 81u);  // 27 particles x 6 / 2
+}
+
+// The one builder (neighbor_search.hpp): its full list (the packing generator's) and half list
+// (the solver's) each hold exactly the pairs a brute-force search finds, the full list's image
+// shifts give the minimum-image separation, and neither depends on the thread count.
+namespace {
+struct Flat {
+  std::vector<double> x, r;
+  double box = 0;
+  int n = 0;
+};
+Flat flat(const Configuration& c) {
+  Flat f;
+  f.box = c.box_m;
+  f.n = static_cast<int>(c.size());
+  for (const auto& p : c.position_m)
+    for (int k = 0; k < 3; ++k) f.x.push_back(p[k]);
+  f.r = c.radius_m;
+  return f;
+}
+// Every (i, j), j != i, with |minimum image (x_j - x_i)| < factor (r_i + r_j) + reach + skin.
+std::vector<std::vector<int>> brute_rows(const Flat& f, const NeighborRequest& q) {
+  std::vector<std::vector<int>> rows(f.n);
+  for (int i = 0; i < f.n; ++i)
+    for (int j = 0; j < f.n; ++j) {
+      if (j == i) continue;
+      const Vec3 d = minimum_image(Vec3(f.x[3 * j] - f.x[3 * i], f.x[3 * j + 1] - f.x[3 * i + 1],
+                                        f.x[3 * j + 2] - f.x[3 * i + 2]),
+                                   f.box);
+      const double cut = q.factor * (f.r[i] + f.r[j]) + q.reach + q.skin;
+      if (d.squaredNorm() < cut * cut) rows[i].push_back(j);
+    }
+  return rows;
+}
+void expect_full_list_exact(const Flat& f, NeighborRequest q) {
+  q.list = NeighborRequest::List::full;
+  q.threads = 1;
+  NeighborPairs one, two;
+  build_neighbor_list(q, f.x.data(), f.r.data(), f.n, f.box, one);
+  q.threads = 2;
+  build_neighbor_list(q, f.x.data(), f.r.data(), f.n, f.box, two);
+  EXPECT_EQ(one.start, two.start);  // the same rows, in the same order, for any thread count
+  EXPECT_EQ(one.nbr, two.nbr);
+  EXPECT_EQ(one.shift, two.shift);
+  const auto want = brute_rows(f, q);
+  long entries = 0;
+  for (int i = 0; i < f.n; ++i) {
+    std::vector<int> row(one.nbr.begin() + one.start[i], one.nbr.begin() + one.start[i + 1]);
+    for (int e = one.start[i]; e < one.start[i + 1]; ++e) {
+      const int j = one.nbr[e];
+      for (int k = 0; k < 3; ++k) {  // the stored image is the nearest one (exactly: +-L or 0 added)
+        const double d = f.x[3 * j + k] - f.x[3 * i + k] + f.box * one.shift[3 * e + k];
+        EXPECT_LE(std::abs(d), 0.5 * f.box) << "pair " << i << ", " << j;
+      }
+    }
+    std::sort(row.begin(), row.end());
+    EXPECT_EQ(row, want[i]) << "row " << i;
+    entries += static_cast<long>(row.size());
+  }
+  EXPECT_GT(entries, 4L * f.n);  // a real list, not a trivially empty one
+}
+}  // namespace
+
+TEST(NeighborSearch, FullListEqualsBruteForceWithImages) {
+  // Log-normal radii (ratio > 4), positions in [0, box): the generator's request (2 cells per
+  // cutoff, cells out of a particle's range skipped) with and without an absolute reach.
+  const Flat f = flat(test::random_packing(1500, 1.0, 0.3, 0.5, 3));
+  NeighborRequest q = {.list = NeighborRequest::List::full, .factor = 1.02, .skin = 0.3, .subdivisions = 2};
+  expect_full_list_exact(f, q);
+  q.factor = 1.25;
+  q.reach = 1.5;
+  expect_full_list_exact(f, q);
+}
+
+TEST(NeighborSearch, FullListInSmallBoxTakesNearestImage) {
+  // Fewer than 2 x 2 + 1 cells a side: cells repeat around a particle, each is searched once and
+  // the image is the nearest one.
+  const Flat f = flat(test::random_packing(120, 1.0, 0.1, 0.5, 4));
+  const double rmax = *std::max_element(f.r.begin(), f.r.end());
+  // the cutoff 0.42 box: 4 cells a side
+  const NeighborRequest q{
+      .list = NeighborRequest::List::full, .factor = 1.1, .skin = 0.42 * f.box - 1.1 * 2 * rmax, .subdivisions = 2};
+  CellList grid;
+  grid.build(f.x.data(), f.n, f.box, q.factor * 2 * rmax + q.skin, 2, CellList::Binning::width);
+  ASSERT_FALSE(grid.images_by_cell());
+  expect_full_list_exact(f, q);
+}
+
+TEST(NeighborSearch, HalfListIsTheUpperHalfOfTheFullList) {
+  // The solver's request: each pair once, i < j, sorted; the same pairs as the full list.
+  const Flat f = flat(test::random_packing(1500, 1.0, 0.3, 0.5, 5));
+  NeighborRequest q{.list = NeighborRequest::List::half, .factor = 1.008, .skin = 0.1, .threads = 2};
+  NeighborPairs half, full;
+  build_neighbor_list(q, f.x.data(), f.r.data(), f.n, f.box, half);
+  q.list = NeighborRequest::List::full;
+  q.subdivisions = 2;
+  build_neighbor_list(q, f.x.data(), f.r.data(), f.n, f.box, full);
+  std::vector<std::pair<int, int>> upper;
+  for (int i = 0; i < f.n; ++i)
+    for (int e = full.start[i]; e < full.start[i + 1]; ++e)
+      if (full.nbr[e] > i) upper.emplace_back(i, full.nbr[e]);
+  std::sort(upper.begin(), upper.end());
+  ASSERT_GT(half.pairs.size(), 1000u);
+  EXPECT_EQ(half.pairs, upper);
 }

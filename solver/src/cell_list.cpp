@@ -2,37 +2,37 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace sinter {
 
-int CellList::cell_of(const Vec3& x) const {
-  int idx[3];
-  for (int k = 0; k < 3; ++k) {
-    double f = x[k] / box_;
-    f -= std::floor(f);
-    idx[k] = std::min(n_ - 1, static_cast<int>(f * n_));
-  }
-  return (idx[0] * n_ + idx[1]) * n_ + idx[2];
-}
-
-void CellList::build(const std::vector<Vec3>& x, double box_m, double cutoff_m) {
+void CellList::build(const double* x, int np, double box_m, double cutoff_m, int subdivisions, Binning binning) {
   if (!(box_m > 0) || !(cutoff_m > 0)) throw std::invalid_argument("CellList: box and cutoff must be positive");
-  if (cutoff_m > 0.5 * box_m) throw std::invalid_argument("CellList: cutoff exceeds half the box");
+  if (subdivisions < 1 || subdivisions > 2) throw std::invalid_argument("CellList: subdivisions must be 1 or 2");
+  // Each pair is visited once only while the cutoff is within half the box (minimum image); the
+  // generator's lists check their range themselves (a wider list there takes the nearest image).
+  if (binning == Binning::fraction && cutoff_m > 0.5 * box_m)
+    throw std::invalid_argument("CellList: cutoff exceeds half the box");
   box_ = box_m;
   cutoff_ = cutoff_m;
-  n_ = std::max(1, static_cast<int>(std::floor(box_m / cutoff_m)));
-  n_ = std::min(n_, 1024);
+  sub_ = subdivisions;
+  binning_ = binning;
+  n_ = std::max(1, static_cast<int>(std::floor(subdivisions * box_m / cutoff_m)));
+  // Bounded memory for the solver's grids; the generator's have no bound (their cell count fixes
+  // the order of a packing's list, hence its bytes).
+  if (binning == Binning::fraction) n_ = std::min(n_, 1024);
+  width_ = box_m / n_;
   const int ncell = n_ * n_ * n_;
-  std::vector<int> cell(x.size());
+  std::vector<int> cell(np);
   cell_start_.assign(ncell + 1, 0);
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    cell[i] = cell_of(x[i]);
+  for (int i = 0; i < np; ++i) {
+    cell[i] = cell_of(x + 3 * static_cast<long>(i));
     ++cell_start_[cell[i] + 1];
   }
   for (int c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
-  cell_particles_.resize(x.size());
+  cell_particles_.resize(np);
   std::vector<int> fill(cell_start_.begin(), cell_start_.end() - 1);
-  for (std::size_t i = 0; i < x.size(); ++i) cell_particles_[fill[cell[i]]++] = static_cast<int>(i);
+  for (int i = 0; i < np; ++i) cell_particles_[fill[cell[i]]++] = i;
 }
 
 }  // namespace sinter

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "sinter/neighbor_search.hpp"
+
 namespace sinter {
 
 void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& r, double box_m,
@@ -13,25 +15,15 @@ void NeighborList::build(const std::vector<Vec3>& x, const std::vector<double>& 
   eta_ = contact_eta;
   skin_ = skin_m;
   rc_max_ = contact_eta * 2 * rmax;
-  cells_.build(x, box_m, rc_max_ + skin_m);
-  const int ncell = cells_.cells_per_side() * cells_.cells_per_side() * cells_.cells_per_side();
-  // Per-thread lists over static cell ranges, concatenated in thread order: deterministic.
-  std::vector<std::vector<std::pair<int, int>>> part(threads);
-#pragma omp parallel num_threads(threads)
-  {
-    const int tid = omp_get_thread_num(), nt = omp_get_num_threads();
-    auto& mine = part[tid];
-    const int c0 = static_cast<int>(static_cast<long>(ncell) * tid / nt);
-    const int c1 = static_cast<int>(static_cast<long>(ncell) * (tid + 1) / nt);
-    for (int c = c0; c < c1; ++c)
-      cells_.for_each_pair_in_cell(c, x, [&](int i, int j, const Vec3& d) {
-        const double cut = eta_ * (r[i] + r[j]) + skin_;
-        if (d.squaredNorm() < cut * cut) mine.emplace_back(i, j);
-      });
-  }
-  pairs_.clear();
-  for (auto& p : part) pairs_.insert(pairs_.end(), p.begin(), p.end());
-  std::sort(pairs_.begin(), pairs_.end());
+  NeighborRequest q;
+  q.list = NeighborRequest::List::half;
+  q.factor = contact_eta;
+  q.skin = skin_m;
+  q.threads = threads;
+  NeighborPairs built;
+  built.pairs = std::move(pairs_);  // reuses the storage
+  build_neighbor_list(q, x.empty() ? nullptr : x[0].data(), r.data(), static_cast<int>(x.size()), box_m, built);
+  pairs_ = std::move(built.pairs);
   x_ref_ = x;
   box_ref_ = box_m;
   ++builds_;

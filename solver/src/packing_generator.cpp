@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "sinter/cell_list.hpp"
+#include "sinter/neighbor_search.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -68,7 +69,7 @@ struct System {
 };
 
 constexpr int kBlock = 1024;  // fixed summation blocks: sums independent of the thread count
-constexpr int kSub = 2;       // neighbour-list cells per cutoff length
+constexpr int kSub = 2;       // neighbour-list cells per cutoff length (the cells out of range skipped)
 
 // f.v, v.v, f.f in one pass, over fixed blocks (sums independent of the thread count).
 struct Sums3 {
@@ -97,19 +98,15 @@ Sums3 det_sums3(int n, int threads, const double* f, const double* v) {
   return s;
 }
 
-// Full Verlet list: every pair closer than factor (r_i + r_j) + reach + skin (reach: an absolute
-// extra range, used by the extended attraction of step 3), stored for both particles, with the
-// periodic image fixed at build time (positions are wrapped then).
+// Full Verlet list (neighbor_search.hpp): every pair closer than factor (r_i + r_j) + reach +
+// skin (reach: an absolute extra range, used by the extended attraction of step 3), stored for
+// both particles, with the periodic image fixed at build time (positions are wrapped then).
 struct NeighborList {
-  std::vector<int> start, nbr;
-  std::vector<std::int8_t> shift;  // 3 per entry, in box lengths
+  NeighborPairs list;  // start, nbr, shift
   std::vector<double> xref;
   double factor = -1, reach = 0, skin = 0;
   long builds = 0;
 
-  // Each particle's neighbours in a fixed order (by neighbour cell, then index): the threads
-  // fill contiguous particle ranges, concatenated in order, so the list does not depend on
-  // their number.
   void build(System& s, double factor_in, double reach_in, double skin_in, int threads) {
     factor = factor_in;
     reach = reach_in;
@@ -121,103 +118,14 @@ struct NeighborList {
       if (!(xi < L)) xi = 0;  // rounding at the upper edge
     }
     xref = s.x;
-    const double rmax = s.rmax();
-    const double cut = factor * 2 * rmax + reach + skin;
-    // Cells of at least cut / kSub a side, searched kSub cells out, skipping the cells farther
-    // from the particle than its own largest cutoff: with a broad size distribution or the
-    // extended reach most of the 27 cells of side cut lie out of range.
-    const int nc = std::max(1, static_cast<int>(std::floor(kSub * L / cut)));
-    const double h = L / nc;
-    const int ncell = nc * nc * nc;
-    auto cell_coord = [&](double x) { return std::min(nc - 1, static_cast<int>(x / h)); };
-    std::vector<int> cell_of(s.n), cell_start(ncell + 1, 0), cell_part(s.n);
-    for (int i = 0; i < s.n; ++i) {
-      cell_of[i] = (cell_coord(s.x[3 * i]) * nc + cell_coord(s.x[3 * i + 1])) * nc + cell_coord(s.x[3 * i + 2]);
-      ++cell_start[cell_of[i] + 1];
-    }
-    for (int c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
-    {
-      std::vector<int> fill(cell_start.begin(), cell_start.end() - 1);
-      for (int i = 0; i < s.n; ++i) cell_part[fill[cell_of[i]]++] = i;
-    }
-    // With 2 kSub + 1 or more cells a side the searched cells are distinct and the periodic
-    // image follows from the wrap of the cell index; with fewer, each distinct cell once,
-    // nearest image.
-    const bool by_cell = nc >= 2 * kSub + 1;
-    const int nt = std::max(1, std::min(threads, s.n));
-    std::vector<std::vector<int>> tn(nt);
-    std::vector<std::vector<std::int8_t>> ts(nt);
-    std::vector<int> count(s.n);
-#pragma omp parallel num_threads(nt)
-    {
-      int t = 0;
-#ifdef _OPENMP
-      t = omp_get_thread_num();
-#endif
-      const int i0 = static_cast<int>(static_cast<long>(s.n) * t / nt);
-      const int i1 = static_cast<int>(static_cast<long>(s.n) * (t + 1) / nt);
-      auto& vn = tn[t];
-      auto& vs = ts[t];
-      std::vector<int> seen;
-      for (int i = i0; i < i1; ++i) {
-        const double xi = s.x[3 * i], yi = s.x[3 * i + 1], zi = s.x[3 * i + 2], ri = s.r[i];
-        const double ci = factor * (ri + rmax) + reach + skin;  // i's largest cutoff
-        const double ci2 = ci * ci;
-        const int c = cell_of[i];
-        const int cz = c % nc, cy = (c / nc) % nc, cx = c / (nc * nc);
-        // distance from i to the cells k to the side along each axis (0 for its own)
-        auto gap = [&](int k, double xloc) {
-          return k > 0 ? (k - 1) * h + (h - xloc) : (k < 0 ? (-k - 1) * h + xloc : 0.0);
-        };
-        const double lx = xi - cx * h, ly = yi - cy * h, lz = zi - cz * h;
-        seen.clear();
-        const std::size_t before = vn.size();
-        for (int dx = -kSub; dx <= kSub; ++dx) {
-          const double gx = gap(dx, lx);
-          if (gx * gx >= ci2) continue;
-          for (int dy = -kSub; dy <= kSub; ++dy) {
-            const double gy = gap(dy, ly);
-            if (gx * gx + gy * gy >= ci2) continue;
-            for (int dz = -kSub; dz <= kSub; ++dz) {
-              const double gz = gap(dz, lz);
-              if (gx * gx + gy * gy + gz * gz >= ci2) continue;
-              const int ax = cx + dx, ay = cy + dy, az = cz + dz;
-              const int wx = ax < 0 ? 1 : (ax >= nc ? -1 : 0), wy = ay < 0 ? 1 : (ay >= nc ? -1 : 0),
-                        wz = az < 0 ? 1 : (az >= nc ? -1 : 0);
-              const int cc = ((ax + wx * nc) * nc + (ay + wy * nc)) * nc + (az + wz * nc);
-              if (!by_cell) {
-                if (std::find(seen.begin(), seen.end(), cc) != seen.end()) continue;
-                seen.push_back(cc);
-              }
-              for (int b = cell_start[cc]; b < cell_start[cc + 1]; ++b) {
-                const int j = cell_part[b];
-                if (j == i) continue;
-                double d[3] = {s.x[3 * j] - xi, s.x[3 * j + 1] - yi, s.x[3 * j + 2] - zi};
-                int sh[3] = {-wx, -wy, -wz};
-                if (!by_cell)
-                  for (int k = 0; k < 3; ++k) sh[k] = d[k] > 0.5 * L ? -1 : (d[k] < -0.5 * L ? 1 : 0);
-                for (int k = 0; k < 3; ++k) d[k] += L * sh[k];
-                const double cj = factor * (ri + s.r[j]) + reach + skin;
-                if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= cj * cj) continue;
-                vn.push_back(j);
-                for (int k = 0; k < 3; ++k) vs.push_back(static_cast<std::int8_t>(sh[k]));
-              }
-            }
-          }
-        }
-        count[i] = static_cast<int>(vn.size() - before);
-      }
-    }
-    start.assign(s.n + 1, 0);
-    for (int i = 0; i < s.n; ++i) start[i + 1] = start[i] + count[i];
-    nbr.clear();
-    shift.clear();
-    nbr.reserve(start[s.n]);
-    shift.reserve(3 * static_cast<std::size_t>(start[s.n]));
-    for (int t = 0; t < nt; ++t) {
-      nbr.insert(nbr.end(), tn[t].begin(), tn[t].end());
-      shift.insert(shift.end(), ts[t].begin(), ts[t].end());
-    }
+    NeighborRequest q;
+    q.list = NeighborRequest::List::full;
+    q.factor = factor;
+    q.reach = reach;
+    q.skin = skin;
+    q.subdivisions = kSub;
+    q.threads = threads;
+    build_neighbor_list(q, s.x.data(), s.r.data(), s.n, L, list);
   }
 
   // Rebuild when the needed cutoff grew or some particle moved more than skin/2.
@@ -278,9 +186,9 @@ ForceSum compute_forces_k(System& s, const NeighborList& nl, const KernelParams&
   const double* rad = s.r.data();
   const double* inv_rad = s.inv_r.data();
   double* f = s.f.data();
-  const int* nbr = nl.nbr.data();
-  const int* start = nl.start.data();
-  const std::int8_t* sh = nl.shift.data();
+  const int* nbr = nl.list.nbr.data();
+  const int* start = nl.list.start.data();
+  const std::int8_t* sh = nl.list.shift.data();
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(max : maxov) reduction(+ : c2)
   for (int i = 0; i < s.n; ++i) {
     double fx = 0, fy = 0, fz = 0, mi = 0;
@@ -422,55 +330,47 @@ RelaxResult fire_relax(System& s, NeighborList& nl, const KernelParams& kp, doub
   return res;
 }
 
-// Step 1: random sequential placement of spheres of half radius, largest first.
+// Step 1: random sequential placement of spheres of half radius, largest first. The placed
+// spheres are binned on the list grid's cells (edge >= the largest sum of two half radii), each
+// cell's spheres in placement order; a trial point is rejected when any lies within reach.
 void place_half_radii(System& s, Rng& rng) {
-  const double cell = s.rmax();  // >= sum of two half radii
-  const int nc = std::max(1, static_cast<int>(std::floor(s.L / cell)));
-  const double h = s.L / nc;
-  std::vector<std::vector<int>> grid(static_cast<std::size_t>(nc) * nc * nc);
+  CellList grid;
+  grid.build(nullptr, 0, s.L, s.rmax(), 1, CellList::Binning::width);
+  std::vector<std::vector<int>> placed(static_cast<std::size_t>(grid.cells_per_side()) * grid.cells_per_side() *
+                                       grid.cells_per_side());
   std::vector<int> order(s.n);
   for (int i = 0; i < s.n; ++i) order[i] = i;
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return s.r[a] > s.r[b]; });
   const long max_attempts = 1000000;
   for (int i : order) {
-    bool placed = false;
-    for (long attempt = 0; attempt < max_attempts && !placed; ++attempt) {
+    bool done = false;
+    for (long attempt = 0; attempt < max_attempts && !done; ++attempt) {
       double p[3];
-      int c[3];
-      for (int k = 0; k < 3; ++k) {
-        p[k] = rng.uniform() * s.L;
-        c[k] = std::min(nc - 1, static_cast<int>(p[k] / h));
-      }
+      for (int k = 0; k < 3; ++k) p[k] = rng.uniform() * s.L;
+      const int c = grid.cell_of(p);
       bool ok = true;
-      int seen[27], nseen = 0;
-      for (int dx = -1; dx <= 1 && ok; ++dx)
-        for (int dy = -1; dy <= 1 && ok; ++dy)
-          for (int dz = -1; dz <= 1 && ok; ++dz) {
-            const int cc = (((c[0] + dx + nc) % nc) * nc + (c[1] + dy + nc) % nc) * nc + (c[2] + dz + nc) % nc;
-            bool dup = false;
-            for (int q = 0; q < nseen; ++q) dup |= seen[q] == cc;
-            if (dup) continue;
-            seen[nseen++] = cc;
-            for (int j : grid[cc]) {
-              double d2 = 0;
-              for (int k = 0; k < 3; ++k) {
-                double d = s.x[3 * j + k] - p[k];
-                d -= s.L * std::nearbyint(d / s.L);
-                d2 += d * d;
-              }
-              const double c2 = 0.5 * (s.r[i] + s.r[j]);
-              if (d2 < c2 * c2) {
-                ok = false;
-                break;
-              }
-            }
+      grid.for_each_cell_near(c, nullptr, CellList::kAllCells, [&](int cc, int, int, int) {
+        if (!ok) return;
+        for (int j : placed[cc]) {
+          double d2 = 0;
+          for (int k = 0; k < 3; ++k) {
+            double d = s.x[3 * j + k] - p[k];
+            d -= s.L * std::nearbyint(d / s.L);
+            d2 += d * d;
           }
+          const double c2 = 0.5 * (s.r[i] + s.r[j]);
+          if (d2 < c2 * c2) {
+            ok = false;
+            return;
+          }
+        }
+      });
       if (!ok) continue;
       for (int k = 0; k < 3; ++k) s.x[3 * i + k] = p[k];
-      grid[(c[0] * nc + c[1]) * nc + c[2]].push_back(i);
-      placed = true;
+      placed[c].push_back(i);
+      done = true;
     }
-    if (!placed) throw UnreachablePacking("packing generator: random placement at half radii failed", 0);
+    if (!done) throw UnreachablePacking("packing generator: random placement at half radii failed", 0);
   }
 }
 

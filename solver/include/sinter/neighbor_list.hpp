@@ -32,7 +32,6 @@ class NeighborList {
                      std::vector<ContactGeometry>& out, int threads) const;
 
   const std::vector<std::pair<int, int>>& pairs() const { return pairs_; }
-  const CellList& cells() const { return cells_; }
   long builds() const { return builds_; }
 
   // State needed to continue bitwise after a checkpoint.
@@ -50,7 +49,6 @@ class NeighborList {
   std::vector<Vec3> x_ref_;
   double box_ref_ = 0, eta_ = 0, skin_ = 0, rc_max_ = 0;
   long builds_ = 0;
-  CellList cells_;
 };
 
 // O(N^2) reference: every pair with r_ij < eta (r_i + r_j), sorted by (i, j).

@@ -1,0 +1,39 @@
+#pragma once
+// The one neighbour-list builder, asked for a list the way LAMMPS's neighbour requests are: the
+// caller says which pairs (r_ij < factor (r_i + r_j) + reach + skin), half or full, and how
+// finely to bin. The solver's Verlet list (neighbor_list.hpp) asks for a half list, the packing
+// generator for full lists; both bin and walk the cells with CellList.
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+#include "sinter/cell_list.hpp"
+
+namespace sinter {
+
+struct NeighborRequest {
+  enum class List {
+    half,  // each pair once, i < j, sorted by (i, j); positions anywhere (minimum image per pair)
+    full   // each pair in the rows of both particles, with the periodic image fixed at build
+           // (positions in [0, box)); a row's order: by neighbour cell, then index
+  };
+  List list = List::half;
+  double factor = 1;     // pair (i, j) listed while r_ij < factor (r_i + r_j) + reach + skin
+  double reach = 0;      // absolute extra range
+  double skin = 0;
+  int subdivisions = 1;  // cells per cutoff length (a full list skips the cells out of a particle's range)
+  int threads = 1;       // the list does not depend on it
+};
+
+struct NeighborPairs {
+  std::vector<std::pair<int, int>> pairs;  // half list
+  std::vector<int> start, nbr;             // full list: row i is nbr[start[i] .. start[i + 1])
+  std::vector<std::int8_t> shift;          // full list: 3 per entry, in box lengths (x_j + shift L - x_i)
+};
+
+// Builds the requested list of the n particles at xyz (interleaved) with radii r in a periodic
+// box into `out` (only the members of its kind are written).
+void build_neighbor_list(const NeighborRequest& request, const double* xyz, const double* r, int n, double box,
+                         NeighborPairs& out);
+
+}  // namespace sinter

@@ -1,0 +1,123 @@
+#include "sinter/neighbor_search.hpp"
+
+#include <algorithm>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace sinter {
+namespace {
+
+int thread_id() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+
+// Per-thread lists over static cell ranges, concatenated in thread order, sorted.
+void build_half(const NeighborRequest& q, const double* xyz, const double* r, int n, double box, double rmax,
+                std::vector<std::pair<int, int>>& pairs) {
+  std::vector<Vec3> x(n);
+  for (int i = 0; i < n; ++i) x[i] = Vec3(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+  CellList cells;
+  cells.build(x, box, q.factor * 2 * rmax + q.reach + q.skin);
+  const int ncell = cells.cells_per_side() * cells.cells_per_side() * cells.cells_per_side();
+  const int threads = std::max(1, q.threads);
+  std::vector<std::vector<std::pair<int, int>>> part(threads);
+#pragma omp parallel num_threads(threads)
+  {
+    int tid = thread_id(), nt = 1;
+#ifdef _OPENMP
+    nt = omp_get_num_threads();
+#endif
+    auto& mine = part[tid];
+    const int c0 = static_cast<int>(static_cast<long>(ncell) * tid / nt);
+    const int c1 = static_cast<int>(static_cast<long>(ncell) * (tid + 1) / nt);
+    for (int c = c0; c < c1; ++c)
+      cells.for_each_pair_in_cell(c, x, [&](int i, int j, const Vec3& d) {
+        const double cut = q.factor * (r[i] + r[j]) + q.reach + q.skin;
+        if (d.squaredNorm() < cut * cut) mine.emplace_back(i, j);
+      });
+  }
+  pairs.clear();
+  for (auto& p : part) pairs.insert(pairs.end(), p.begin(), p.end());
+  std::sort(pairs.begin(), pairs.end());
+}
+
+// Each particle's row in a fixed order (by neighbour cell, then index): the threads fill
+// contiguous particle ranges, concatenated in order, so the list does not depend on their number.
+void build_full(const NeighborRequest& q, const double* x, const double* rad, int n, double L, double rmax,
+                NeighborPairs& out) {
+  const double factor = q.factor, reach = q.reach, skin = q.skin;
+  CellList grid;
+  grid.build(x, n, L, factor * 2 * rmax + reach + skin, q.subdivisions, CellList::Binning::width);
+  const double h = grid.cell_width();
+  const int nc = grid.cells_per_side();
+  const std::vector<int>& cell_start = grid.cell_start();
+  const std::vector<int>& cell_part = grid.cell_particles();
+  // With enough cells a side the periodic image follows from the wrap of the cell index; with
+  // fewer, each distinct cell once, nearest image.
+  const bool by_cell = grid.images_by_cell();
+  const int nt = std::max(1, std::min(q.threads, n));
+  std::vector<std::vector<int>> tn(nt);
+  std::vector<std::vector<std::int8_t>> ts(nt);
+  std::vector<int> count(n);
+#pragma omp parallel num_threads(nt)
+  {
+    const int t = thread_id();
+    const int i0 = static_cast<int>(static_cast<long>(n) * t / nt);
+    const int i1 = static_cast<int>(static_cast<long>(n) * (t + 1) / nt);
+    auto& vn = tn[t];
+    auto& vs = ts[t];
+    for (int i = i0; i < i1; ++i) {
+      const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = rad[i];
+      const double ci = factor * (ri + rmax) + reach + skin;  // i's largest cutoff
+      const int c = grid.cell_of(x + 3 * i);
+      const int cz = c % nc, cy = (c / nc) % nc, cx = c / (nc * nc);
+      const double local[3] = {xi - cx * h, yi - cy * h, zi - cz * h};
+      const std::size_t before = vn.size();
+      grid.for_each_cell_near(c, local, ci, [&](int cc, int wx, int wy, int wz) {
+        for (int b = cell_start[cc]; b < cell_start[cc + 1]; ++b) {
+          const int j = cell_part[b];
+          if (j == i) continue;
+          double d[3] = {x[3 * j] - xi, x[3 * j + 1] - yi, x[3 * j + 2] - zi};
+          int sh[3] = {-wx, -wy, -wz};
+          if (!by_cell)
+            for (int k = 0; k < 3; ++k) sh[k] = d[k] > 0.5 * L ? -1 : (d[k] < -0.5 * L ? 1 : 0);
+          for (int k = 0; k < 3; ++k) d[k] += L * sh[k];
+          const double cj = factor * (ri + rad[j]) + reach + skin;
+          if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= cj * cj) continue;
+          vn.push_back(j);
+          for (int k = 0; k < 3; ++k) vs.push_back(static_cast<std::int8_t>(sh[k]));
+        }
+      });
+      count[i] = static_cast<int>(vn.size() - before);
+    }
+  }
+  out.start.assign(n + 1, 0);
+  for (int i = 0; i < n; ++i) out.start[i + 1] = out.start[i] + count[i];
+  out.nbr.clear();
+  out.shift.clear();
+  out.nbr.reserve(out.start[n]);
+  out.shift.reserve(3 * static_cast<std::size_t>(out.start[n]));
+  for (int t = 0; t < nt; ++t) {
+    out.nbr.insert(out.nbr.end(), tn[t].begin(), tn[t].end());
+    out.shift.insert(out.shift.end(), ts[t].begin(), ts[t].end());
+  }
+}
+
+}  // namespace
+
+void build_neighbor_list(const NeighborRequest& q, const double* xyz, const double* r, int n, double box,
+                         NeighborPairs& out) {
+  const double rmax = n ? *std::max_element(r, r + n) : 0;
+  if (q.list == NeighborRequest::List::half)
+    build_half(q, xyz, r, n, box, rmax, out.pairs);
+  else
+    build_full(q, xyz, r, n, box, rmax, out);
+}
+
+}  // namespace sinter
