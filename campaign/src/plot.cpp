@@ -15,6 +15,7 @@
 
 #include "sinter/campaign/store.hpp"
 #include "sinter/campaign/worker.hpp"
+#include "sinter/text.hpp"
 
 namespace fs = std::filesystem;
 
@@ -40,14 +41,7 @@ std::string value_text(const nlohmann::json& v) {
   return v.is_string() ? v.get<std::string>() : v.dump();
 }
 
-std::string gp_string(const std::string& s) {
-  std::string r = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') r += '\\';
-    r += c;
-  }
-  return r + "\"";
-}
+std::string gp_string(const std::string& s) { return backslash_quoted(s); }
 
 std::string shell_quote(const std::string& s) {
   std::string r = "'";

@@ -23,6 +23,7 @@
 
 #include "sinter/campaign/study.hpp"
 #include "sinter/sample_fields.hpp"
+#include "sinter/text.hpp"
 
 namespace fs = std::filesystem;
 
@@ -45,14 +46,7 @@ std::string quote_ident(const std::string& s) {
   return r + "\"";
 }
 
-std::string json_path_of(const std::string& key) {
-  std::string r = "$.\"";
-  for (char c : key) {
-    if (c == '"' || c == '\\') r += '\\';
-    r += c;
-  }
-  return r + "\"";
-}
+std::string json_path_of(const std::string& key) { return "$." + backslash_quoted(key); }
 
 constexpr const char* kNow = "strftime('%Y-%m-%dT%H:%M:%fZ','now')";
 

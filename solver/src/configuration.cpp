@@ -2,6 +2,7 @@
 #include "sinter/configuration.hpp"
 
 #include "sinter/binary_io.hpp"
+#include "sinter/text.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -352,16 +353,7 @@ void write_configuration_xyz(const Configuration& c, const std::string& path) {
     if (v.find('\n') != std::string::npos)
       throw InputError(path + ": metadata value of '" + k + "' contains a newline");
     o += " " + k + "=";
-    if (quote_needed(v)) {
-      o += '"';
-      for (char ch : v) {
-        if (ch == '"' || ch == '\\') o += '\\';
-        o += ch;
-      }
-      o += '"';
-    } else {
-      o += v;
-    }
+    o += quote_needed(v) ? backslash_quoted(v) : v;
   }
   o += "\n";
   for (std::size_t i = 0; i < c.size(); ++i) {
