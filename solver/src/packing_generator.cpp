@@ -503,20 +503,110 @@ CoordinationStats coordination_stats(const Configuration& c, double eta) {
   return st;
 }
 
-Configuration generate_packing(const PackingParams& p, const std::function<void(const PackingProgress&)>& progress) {
-  validate_packing_params(p);
-  const auto t_start = Clock::now();
-  const int threads = p.threads;
-  const double R0 = p.median_radius_m;
-  const double tol_overlap = 0.2 * p.max_overlap_fraction;  // what overlap removal aims at
-  auto report = [&](int stage, long it, double z, double ov) {
-    if (progress) progress(PackingProgress{stage, it, z, ov});
-  };
+namespace {
 
-  System s;
+// The state of one generation, handed from step to step (each step a function below).
+struct Generation {
+  const PackingParams& p;
+  const std::function<void(const PackingProgress&)>& progress;
+  const Clock::time_point t_start = Clock::now();
+  const int threads;
+  const double R0;           // the length unit: the median radius
+  const double tol_overlap;  // what overlap removal aims at
+  const double z_goal;
+  System s;         // the state the steps work on
+  NeighborList nl;  // its list
+  KernelParams grow, att, rep;  // step 2 (and 2b), step 3, overlap removal
+
+  // step 2
+  double scale = 0.5;    // radius scale the growth reached
+  long grow_iters = 0;   // with step 2b's
+  System saved;          // the last converged growth state
+  double jammed_at = 0;  // the increment at which the growth jammed, its state kept for step 2b
+  // step 2b
+  double inflated_to = 0, t_inflation = 0;  // 0: no soft inflation
+  long inflation_iters = 0;
+  // overlap removal, in every step
+  long removal_iters = 0;
+  double t_removal = 0;
+  // step 3 and its trials
+  long it = 0, trials = 0, extended_at = -1;
+  double z_max_seen = -1, best_z = -1, best_dev = std::numeric_limits<double>::infinity();
+  bool accepted = false;
+  System result, best;
+  // timings (seconds since t_start) at the ends of steps 1, 2 (with 2b) and 3
+  double t1 = 0, t2 = 0, t3 = 0, t_removal_growth = 0;
+
+  Generation(const PackingParams& params, const std::function<void(const PackingProgress&)>& progress_in)
+      : p(params),
+        progress(progress_in),
+        threads(params.threads),
+        R0(params.median_radius_m),
+        tol_overlap(0.2 * params.max_overlap_fraction),
+        z_goal(params.target_z) {
+    grow.kind = Kernel::growth;
+    grow.eta = p.contact_eta;
+    att.kind = Kernel::attract;
+    att.range = p.attraction_range;
+    att.attraction = p.attraction_force;
+    att.dashpot = 0.5;
+    att.eta = p.contact_eta;
+    // Overlap removal keeps a weak pull: without it the squeezed contacts spring open (at high
+    // density the removal then loses ~1 in Z); with it they settle at overlaps ~ hold / stiffness.
+    rep = att;
+    rep.attraction = p.removal_hold_force;
+    rep.dashpot = 0;
+  }
+
+  void report(int stage, long iteration, double z, double ov) const {
+    if (progress) progress(PackingProgress{stage, iteration, z, ov});
+  }
+
+  // Overlap removal in place, returning the Z it ends with (NaN when it does not converge).
+  double remove_overlaps(System& sys) {
+    const auto t0 = Clock::now();
+    NeighborList own;
+    RelaxResult rr = fire_relax(sys, own, rep, tol_overlap, 200000, threads);
+    removal_iters += rr.iterations;
+    t_removal += seconds_since(t0);
+    if (!rr.converged) return std::numeric_limits<double>::quiet_NaN();
+    return mean_z_of(rr.last, sys.n);
+  }
+
+  // A trial outside the window but this close to Z0 is kept, and taken when no trial lands in
+  // the window: in small samples Z after removal is not monotone over the snapshots (400
+  // particles: 3.66, 3.86, 4.09, 3.90, 4.03 around Z0 = 4), so bisection can run out of them.
+  static constexpr double kBestTrialWindow = 0.8;
+  double z_window() const { return 0.6 * p.z_tolerance; }
+
+  // Overlap removal on a copy; keeps the best trial and accepts one inside the window. Returns
+  // the Z after removal (infinity when the removal does not converge).
+  double trial_at(const System& from) {
+    System trial = from;
+    const double zf = remove_overlaps(trial);
+    ++trials;
+    report(4, it, zf, 0);
+    if (std::isfinite(zf) && std::abs(zf - z_goal) < best_dev) {
+      best_dev = std::abs(zf - z_goal);
+      best_z = zf;
+      if (best_dev <= kBestTrialWindow * p.z_tolerance) best = trial;
+    }
+    if (std::isfinite(zf) && std::abs(zf - z_goal) <= z_window()) {
+      result = std::move(trial);
+      accepted = true;
+    }
+    return std::isfinite(zf) ? zf : std::numeric_limits<double>::infinity();
+  }
+};
+
+// The radii in median radii, the box for the density, zero motion; refuses a box too small
+// for the interaction range.
+void set_up_system(Generation& g) {
+  const PackingParams& p = g.p;
+  System& s = g.s;
   s.n = static_cast<int>(p.n_particles);
   s.r = draw_radii_m(p);
-  for (auto& ri : s.r) ri /= R0;
+  for (auto& ri : s.r) ri /= g.R0;
   for (double ri : s.r) s.inv_r.push_back(1 / ri);
   double vol = 0;
   for (double ri : s.r) vol += 4.0 / 3.0 * kPi * ri * ri * ri;
@@ -529,310 +619,294 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
     throw InputError("packing parameters: too few particles (" + std::to_string(s.n) +
                      ") for the interaction range: the box must exceed twice " + fmt_double(list_reach) +
                      " median radii; use more particles");
+}
 
-  // Step 1: random sequential placement at half radii.
-  Rng rng(p.seed ^ 0x9E3779B97F4A7C15ULL);
-  report(1, 0, 0, 0);
-  place_half_radii(s, rng);
-  spatial_sort(s);
-  const double t1 = seconds_since(t_start);
+// Step 1: random sequential placement at half radii, then the particles sorted by cell.
+void place(Generation& g) {
+  Rng rng(g.p.seed ^ 0x9E3779B97F4A7C15ULL);
+  g.report(1, 0, 0, 0);
+  place_half_radii(g.s, rng);
+  spatial_sort(g.s);
+  g.t1 = seconds_since(g.t_start);
+}
 
-  // Step 2: grow the radius scale from 1/2 to 1 + envelope in increments, relaxing after each.
-  NeighborList nl;
-  KernelParams grow;
-  grow.kind = Kernel::growth;
-  grow.eta = p.contact_eta;
+// Step 2: grow the radius scale from 1/2 to 1 + envelope in increments, relaxing after each.
+void grow(Generation& g) {
+  const PackingParams& p = g.p;
+  System& s = g.s;
   const double scale_target = 1 + p.growth_envelope;
-  double scale = 0.5, g = 0.02;
-  long grow_iters = 0;
-  System saved = s;
-  double jammed_at = 0;  // the increment at which the growth jammed, keeping its state for step 2b
-  while (scale < scale_target) {
-    const double next = std::min(scale_target, scale * (1 + g));
-    grow.scale = next;
-    RelaxResult rr = fire_relax(s, nl, grow, 1e-3, p.growth_relax_budget, threads);
-    grow_iters += rr.iterations;
-    report(2, grow_iters, 0, rr.last.max_overlap);
+  double inc = 0.02;
+  g.saved = s;
+  while (g.scale < scale_target) {
+    const double next = std::min(scale_target, g.scale * (1 + inc));
+    g.grow.scale = next;
+    RelaxResult rr = fire_relax(s, g.nl, g.grow, 1e-3, p.growth_relax_budget, g.threads);
+    g.grow_iters += rr.iterations;
+    g.report(2, g.grow_iters, 0, rr.last.max_overlap);
     if (rr.converged) {
-      scale = next;
-      saved = s;
+      g.scale = next;
+      g.saved = s;
       // Slow relaxation means jamming is near; past the contact band (Z = 0) that is enough.
-      if (scale >= p.contact_eta + 0.002 && rr.iterations > 1000) break;
+      if (g.scale >= p.contact_eta + 0.002 && rr.iterations > 1000) break;
       continue;
     }
     // Jammed inside the contact band: creeping on in ever smaller increments is slow (tens of
     // thousands of iterations at 56,000 particles), Z would stay high, and the soft inflation
     // (step 2b) takes over. The jammed state is kept: relaxing it is the inflation's own
     // work, with the same kernel.
-    if (p.gap_envelope > 0 && scale < p.contact_eta) {
-      jammed_at = next;
+    if (p.gap_envelope > 0 && g.scale < p.contact_eta) {
+      g.jammed_at = next;
       break;
     }
-    s = saved;  // jammed at this increment: retry smaller, stop when the increments are tiny
-    nl.xref.clear();
-    g *= 0.5;
+    s = g.saved;  // jammed at this increment: retry smaller, stop when the increments are tiny
+    g.nl.xref.clear();
+    inc *= 0.5;
     // Once the gaps exceed the contact band (Z = 0 after growth) growing further buys nothing.
-    if (scale >= p.contact_eta + 0.002 || g < p.min_growth_increment) break;
+    if (g.scale >= p.contact_eta + 0.002 || inc < p.min_growth_increment) break;
   }
-  const double z_goal = p.target_z;
+}
 
-  // Step 3's kernels, and the overlap removal (used by step 2b too).
-  KernelParams att;
-  att.kind = Kernel::attract;
-  att.range = p.attraction_range;
-  att.attraction = p.attraction_force;
-  att.dashpot = 0.5;
-  att.eta = p.contact_eta;
-  // Overlap removal keeps a weak pull: without it the squeezed contacts spring open (at high
-  // density the removal then loses ~1 in Z); with it they settle at overlaps ~ hold / stiffness.
-  KernelParams rep = att;
-  rep.attraction = p.removal_hold_force;
-  rep.dashpot = 0;
-  long removal_iters = 0;
-  double t_removal = 0;
-  // Overlap removal in place, returning the Z it ends with (NaN when it does not converge).
-  auto remove_overlaps = [&](System& sys) {
-    const auto t0 = Clock::now();
-    NeighborList nl2;
-    RelaxResult rr = fire_relax(sys, nl2, rep, tol_overlap, 200000, threads);
-    removal_iters += rr.iterations;
-    t_removal += seconds_since(t0);
-    if (!rr.converged) return std::numeric_limits<double>::quiet_NaN();
-    return mean_z_of(rr.last, sys.n);
-  };
-
-  // Step 2b, soft inflation: when the hard growth jammed short of the full radii, or left the
-  // mean Z so high that step 3 has no room (dense mono packings: Z ~ 6.5 at 0.630), the
-  // repulsion is extended to (1 + gap_envelope)(r_i + r_j) and relaxed to force balance, the
-  // inflated spheres overlapping each other. The true spheres then keep gaps of up to the
-  // envelope, spread fairly evenly, and the overlaps of the true spheres it leaves are removed.
-  double inflated_to = 0, t_inflation = 0;
-  long inflation_iters = 0;
-  {
-    double z_grown = std::numeric_limits<double>::quiet_NaN();
-    if (scale >= 1) {
-      System t = saved;  // the last converged growth state
-      z_grown = remove_overlaps(t);
+// Step 2b, soft inflation: when the hard growth jammed short of the full radii, or left the
+// mean Z so high that step 3 has no room (dense mono packings: Z ~ 6.5 at 0.630), the
+// repulsion is extended to (1 + gap_envelope)(r_i + r_j) and relaxed to force balance, the
+// inflated spheres overlapping each other. The true spheres then keep gaps of up to the
+// envelope, spread fairly evenly, and the overlaps of the true spheres it leaves are removed.
+// Ends step 2: the state step 3 starts from.
+void inflate(Generation& g) {
+  const PackingParams& p = g.p;
+  System& s = g.s;
+  double z_grown = std::numeric_limits<double>::quiet_NaN();
+  if (g.scale >= 1) {
+    System t = g.saved;  // the last converged growth state
+    z_grown = g.remove_overlaps(t);
+  }
+  const bool crowded = !(z_grown <= g.z_goal - p.gap_trigger);
+  if (p.gap_envelope > 0 && crowded) {
+    const auto t_2b = Clock::now();
+    const long iters_before = g.grow_iters;
+    const double target = 1 + p.gap_envelope;
+    double sc = g.jammed_at > 0 ? g.jammed_at : g.scale;
+    // Equal increments of at most kInflationIncrement up to the target.
+    const int steps = std::max(1, static_cast<int>(std::ceil((target - sc) / kInflationIncrement - 1e-9)));
+    const double inc = (target - sc) / steps;
+    for (int k = 1; k <= steps; ++k) {
+      sc = k == steps ? target : sc + inc;
+      g.grow.scale = sc;
+      // The intermediate increments are only a path: relaxed loosely; the last one tightly.
+      const double ftol = k < steps ? kInflationPathForceTol : kInflationForceTol;
+      RelaxResult rr = fire_relax(s, g.nl, g.grow, 0, 10 * p.growth_relax_budget, g.threads, ftol);
+      g.grow_iters += rr.iterations;
+      g.report(2, g.grow_iters, 0, rr.last.max_overlap);
     }
-    const bool crowded = !(z_grown <= z_goal - p.gap_trigger);
-    if (p.gap_envelope > 0 && crowded) {
-      const auto t_2b = Clock::now();
-      const long iters_before = grow_iters;
-      const double target = 1 + p.gap_envelope;
-      double sc = jammed_at > 0 ? jammed_at : scale;
-      // Equal increments of at most kInflationIncrement up to the target.
-      const int steps = std::max(1, static_cast<int>(std::ceil((target - sc) / kInflationIncrement - 1e-9)));
-      const double inc = (target - sc) / steps;
-      for (int k = 1; k <= steps; ++k) {
-        sc = k == steps ? target : sc + inc;
-        grow.scale = sc;
-        // The intermediate increments are only a path: relaxed loosely; the last one tightly.
-        const double ftol = k < steps ? kInflationPathForceTol : kInflationForceTol;
-        RelaxResult rr = fire_relax(s, nl, grow, 0, 10 * p.growth_relax_budget, threads, ftol);
-        grow_iters += rr.iterations;
-        report(2, grow_iters, 0, rr.last.max_overlap);
-      }
-      // Small samples can keep too many contacts at the loose end tolerance (400 particles:
-      // Z up to 4.0 after the removal, with Z0 = 4 to reach): then relax on, tightly.
-      const double t_removal_before = t_removal;
-      System relaxed = s;
-      double z_inflated = remove_overlaps(relaxed);
-      if (!(z_inflated <= z_goal - p.gap_trigger)) {
-        RelaxResult rr = fire_relax(s, nl, grow, 0, 10 * p.growth_relax_budget, threads, kInflationTightForceTol);
-        grow_iters += rr.iterations;
-        report(2, grow_iters, 0, rr.last.max_overlap);
-        relaxed = s;
-        z_inflated = remove_overlaps(relaxed);
-      }
-      s = std::move(relaxed);
-      inflated_to = sc;
-      inflation_iters = grow_iters - iters_before;
-      t_inflation = seconds_since(t_2b) - (t_removal - t_removal_before);
-      if (!std::isfinite(z_inflated))
-        throw UnreachablePacking("packing: overlap removal after the soft inflation did not converge at density " +
-                                     fmt_double(p.density) + " (closest Z: none, no packing made)",
-                                 0);
-      nl.xref.clear();
-    } else if (scale < 1) {
-      throw UnreachablePacking("packing: the growth step jammed at " + fmt_double(scale) +
-                                   " of the full radii; density " + fmt_double(p.density) +
-                                   " cannot be reached by this protocol (closest Z: none, no packing made)",
+    // Small samples can keep too many contacts at the loose end tolerance (400 particles:
+    // Z up to 4.0 after the removal, with Z0 = 4 to reach): then relax on, tightly.
+    const double t_removal_before = g.t_removal;
+    System relaxed = s;
+    double z_inflated = g.remove_overlaps(relaxed);
+    if (!(z_inflated <= g.z_goal - p.gap_trigger)) {
+      RelaxResult rr = fire_relax(s, g.nl, g.grow, 0, 10 * p.growth_relax_budget, g.threads, kInflationTightForceTol);
+      g.grow_iters += rr.iterations;
+      g.report(2, g.grow_iters, 0, rr.last.max_overlap);
+      relaxed = s;
+      z_inflated = g.remove_overlaps(relaxed);
+    }
+    s = std::move(relaxed);
+    g.inflated_to = sc;
+    g.inflation_iters = g.grow_iters - iters_before;
+    g.t_inflation = seconds_since(t_2b) - (g.t_removal - t_removal_before);
+    if (!std::isfinite(z_inflated))
+      throw UnreachablePacking("packing: overlap removal after the soft inflation did not converge at density " +
+                                   fmt_double(p.density) + " (closest Z: none, no packing made)",
                                0);
-    }
+    g.nl.xref.clear();
+  } else if (g.scale < 1) {
+    throw UnreachablePacking("packing: the growth step jammed at " + fmt_double(g.scale) +
+                                 " of the full radii; density " + fmt_double(p.density) +
+                                 " cannot be reached by this protocol (closest Z: none, no packing made)",
+                             0);
   }
-  if (inflated_to == 0 && jammed_at > 0) s = saved;  // no inflation: on from the last converged growth
-  const double t2 = seconds_since(t_start);
-  const double t_removal_growth = t_removal;
+  if (g.inflated_to == 0 && g.jammed_at > 0) s = g.saved;  // no inflation: on from the last converged growth
+  g.t2 = seconds_since(g.t_start);
+  g.t_removal_growth = g.t_removal;
+}
 
-  nl.xref.clear();
-  std::fill(s.v.begin(), s.v.end(), 0.0);
-
-  const double z_window = 0.6 * p.z_tolerance;
-  double best_z = -1, best_dev = std::numeric_limits<double>::infinity();
-  const double dt = p.step3_dt, damping = p.step3_damping;
-  long it = 0, stall_since = 0, trials = 0;
-  double z_max_seen = -1;
-  bool accepted = false;
-  System result, best;
-  // A trial outside the window but this close to Z0 is kept, and taken when no trial lands in
-  // the window: in small samples Z after removal is not monotone over the snapshots (400
-  // particles: 3.66, 3.86, 4.09, 3.90, 4.03 around Z0 = 4), so bisection can run out of them.
-  constexpr double kBestTrialWindow = 0.8;
-  // Overlap removal on a copy; keeps the best trial and accepts one inside the window.
-  auto trial_at = [&](const System& from) {
-    System trial = from;
-    const double zf = remove_overlaps(trial);
-    ++trials;
-    report(4, it, zf, 0);
-    if (std::isfinite(zf) && std::abs(zf - z_goal) < best_dev) {
-      best_dev = std::abs(zf - z_goal);
-      best_z = zf;
-      if (best_dev <= kBestTrialWindow * p.z_tolerance) best = trial;
-    }
-    if (std::isfinite(zf) && std::abs(zf - z_goal) <= z_window) {
-      result = std::move(trial);
-      accepted = true;
-    }
-    return std::isfinite(zf) ? zf : std::numeric_limits<double>::infinity();
-  };
-  {
-    // Z after growth: when already above the goal, the attraction cannot lower it.
-    const double z_now = trial_at(s);
-    if (!accepted && z_now > z_goal)
-      throw UnreachablePacking("packing: mean Z after growth is already " + fmt_double(z_now) + " > Z0 = " +
-                                   fmt_double(z_goal) + " at density " + fmt_double(p.density) + " (growth jammed at " +
-                                   fmt_double(scale) + " of the radii); closest Z reached: " + fmt_double(z_now),
-                               z_now);
-  }
-  // Snapshots near the goal, so that an overshoot can be undone by bisection over them.
+// Step 3's course: the snapshots near the goal (so that an overshoot can be undone by
+// bisection over them) and the windows that detect a creeping or stalled Z.
+struct Attraction {
   struct Snap {
     double z;
     long it;
     System sys;
   };
   std::vector<Snap> ring;
-  const std::size_t ring_max = 48;
-  const int snap_every = 10;  // and whenever Z rose by 0.02 since the last snapshot
+  static constexpr std::size_t kRingMax = 48;
+  static constexpr int kSnapEvery = 10;  // and whenever Z rose by 0.02 since the last snapshot
   double snap_z = -1;
-  long extended_at = -1;
-  long window_start = 0, creep_window_start = 0;
+  long stall_since = 0, window_start = 0, creep_window_start = 0;
   double z_at_window = -1, z_at_creep_window = -1;
-  constexpr long kCreepWindow = 500, kCreepHorizon = 1000;
-  // The extended reach, capped so that the neighbour list still fits the periodic box.
-  const double reach_cap = std::max(
-      0.0, std::min(p.attraction_reach, 0.999 * (0.5 * s.L - kSkin - list_factor(att) * 2 * s.rmax())));
-  double loss = 0;  // Z lost by overlap removal at the last trial
+  static constexpr long kCreepWindow = 500, kCreepHorizon = 1000;
+  double reach_cap = 0;  // the extended reach, capped so that the neighbour list fits the box
+  double loss = 0;       // Z lost by overlap removal at the last trial
+};
+
+// Detects a creeping or stalled Z at iteration g.it and strengthens the pull: first the
+// extended attraction, then doubling the force.
+void adapt_pull(Generation& g, Attraction& a) {
+  const PackingParams& p = g.p;
+  // Z creeps: at the rate of the last short window the goal is more than kCreepHorizon
+  // iterations away (12,000 particles at 0.631: Z 5.67 -> 5.95 from 1,000 to 5,000
+  // iterations; the extended pull gains the rest in ~500). That starts the extended pull.
+  bool creeping = false;
+  if (g.it - a.creep_window_start >= Attraction::kCreepWindow) {
+    const double gain = g.z_max_seen - a.z_at_creep_window, need = g.z_goal + a.loss - g.z_max_seen;
+    creeping = need * Attraction::kCreepWindow > Attraction::kCreepHorizon * std::max(gain, 0.0);
+    a.creep_window_start = g.it;
+    a.z_at_creep_window = g.z_max_seen;
+  }
+  // Z stalls (less than 0.03 gained in a window of 3000 iterations): pull harder.
+  bool stalled = false;
+  if (g.it - a.window_start >= 3000) {
+    stalled = g.z_max_seen < a.z_at_window + 0.03;
+    a.window_start = g.it;
+    a.z_at_window = g.z_max_seen;
+  }
+  if ((creeping || stalled) && g.extended_at < 0 && (p.attraction_shell > 0 || p.attraction_reach > 0)) {
+    // Dense packings, high Z0: extended attraction. The pull reaches further, and the
+    // repulsion starts a little outside contact, so that squeezed contacts stay inside the
+    // contact band and the overlap removal afterwards has little to undo.
+    g.extended_at = g.it;
+    g.att.scale = 1 + p.attraction_shell;
+    g.att.reach = a.reach_cap;
+    g.att.attraction = p.attraction_force;
+    g.nl.xref.clear();
+    a.stall_since = g.it;
+  } else if (stalled && g.att.attraction < 8 * p.attraction_force) {
+    g.att.attraction *= 2;  // pull harder (the overlap removal undoes the extra squeeze)
+    a.stall_since = g.it;
+  }
+}
+
+enum class TrialOutcome { accepted, resume, stop };
+
+// Z under attraction reached the goal plus the expected loss: a trial of the overlap removal,
+// and on an overshoot bisection over the snapshots; on no hit, back to the last snapshot below
+// the goal with a weaker pull (resume), or stop when there is none.
+TrialOutcome try_goal(Generation& g, Attraction& a, double z) {
+  const double zf = g.trial_at(g.s);
+  if (g.accepted) return TrialOutcome::accepted;
+  if (zf < g.z_goal) {
+    a.loss = z - zf;
+    a.ring.clear();  // everything so far is below the goal
+    a.ring.push_back({z, g.it, g.s});
+    return TrialOutcome::resume;
+  }
+  // Overshoot: bisect over the snapshots (the first one is below the goal, or unknown).
+  std::size_t lo = 0, hi = a.ring.size();
+  while (hi - lo > 1 && !g.accepted) {
+    const std::size_t mid = (lo + hi) / 2;
+    if (g.trial_at(a.ring[mid].sys) < g.z_goal)
+      lo = mid;
+    else
+      hi = mid;
+  }
+  if (g.accepted) return TrialOutcome::accepted;
+  // Nothing below the goal to go back to (the only snapshot is the state that overshot):
+  // Z only grows from here.
+  if (a.ring.empty() || a.ring[lo].it == g.it) return TrialOutcome::stop;
+  // Z jumps across the window between snapshots: resume from the last one below, slower.
+  g.s = a.ring[lo].sys;
+  a.loss = std::max(0.0, a.ring[lo].z - g.z_goal) + 0.5 * g.z_window();
+  a.ring.clear();
+  g.nl.xref.clear();
+  g.att.attraction *= 0.5;
+  return TrialOutcome::resume;
+}
+
+// Step 3: damped dynamics under the attraction until a trial of the overlap removal lands Z
+// in the window around Z0; throws UnreachablePacking when none does.
+void attract(Generation& g) {
+  const PackingParams& p = g.p;
+  System& s = g.s;
+  g.nl.xref.clear();
+  std::fill(s.v.begin(), s.v.end(), 0.0);
+  const double dt = p.step3_dt, damping = p.step3_damping;
+  {
+    // Z after growth: when already above the goal, the attraction cannot lower it.
+    const double z_now = g.trial_at(s);
+    if (!g.accepted && z_now > g.z_goal)
+      throw UnreachablePacking("packing: mean Z after growth is already " + fmt_double(z_now) + " > Z0 = " +
+                                   fmt_double(g.z_goal) + " at density " + fmt_double(p.density) +
+                                   " (growth jammed at " + fmt_double(g.scale) +
+                                   " of the radii); closest Z reached: " + fmt_double(z_now),
+                               z_now);
+  }
+  Attraction a;
+  a.reach_cap = std::max(
+      0.0, std::min(p.attraction_reach, 0.999 * (0.5 * s.L - kSkin - list_factor(g.att) * 2 * s.rmax())));
   const int n3 = 3 * s.n;
-  while (!accepted) {
-    if (it >= p.max_iterations || trials > 150) break;
-    nl.ensure(s, list_factor(att), kernel_reach(att), kSkin, threads);
-    const ForceSum fs = compute_forces(s, nl, att, threads);
+  while (!g.accepted) {
+    if (g.it >= p.max_iterations || g.trials > 150) break;
+    g.nl.ensure(s, list_factor(g.att), kernel_reach(g.att), kSkin, g.threads);
+    const ForceSum fs = compute_forces(s, g.nl, g.att, g.threads);
     const double z = mean_z_of(fs, s.n);
-    if (it % 200 == 0) report(3, it, z, fs.max_overlap);
-    if (z > z_max_seen + 0.01) {
-      z_max_seen = z;
-      stall_since = it;
+    if (g.it % 200 == 0) g.report(3, g.it, z, fs.max_overlap);
+    if (z > g.z_max_seen + 0.01) {
+      g.z_max_seen = z;
+      a.stall_since = g.it;
     }
-    // Z creeps: at the rate of the last short window the goal is more than kCreepHorizon
-    // iterations away (12,000 particles at 0.631: Z 5.67 -> 5.95 from 1,000 to 5,000
-    // iterations; the extended pull gains the rest in ~500). That starts the extended pull.
-    bool creeping = false;
-    if (it - creep_window_start >= kCreepWindow) {
-      const double gain = z_max_seen - z_at_creep_window, need = z_goal + loss - z_max_seen;
-      creeping = need * kCreepWindow > kCreepHorizon * std::max(gain, 0.0);
-      creep_window_start = it;
-      z_at_creep_window = z_max_seen;
+    adapt_pull(g, a);
+    if (g.it - a.stall_since > 20000) break;  // no growth of Z even at the strongest pull: saturated
+    if ((g.it % Attraction::kSnapEvery == 0 || z >= a.snap_z + 0.02) && z >= g.z_goal - 1) {
+      if (a.ring.size() == Attraction::kRingMax) a.ring.erase(a.ring.begin());
+      a.ring.push_back({z, g.it, s});
+      a.snap_z = z;
     }
-    // Z stalls (less than 0.03 gained in a window of 3000 iterations): pull harder.
-    bool stalled = false;
-    if (it - window_start >= 3000) {
-      stalled = z_max_seen < z_at_window + 0.03;
-      window_start = it;
-      z_at_window = z_max_seen;
+    if (z >= g.z_goal + a.loss) {
+      if (try_goal(g, a, z) == TrialOutcome::resume) continue;
+      break;
     }
-    if ((creeping || stalled) && extended_at < 0 && (p.attraction_shell > 0 || p.attraction_reach > 0)) {
-      // Dense packings, high Z0: extended attraction. The pull reaches further, and the
-      // repulsion starts a little outside contact, so that squeezed contacts stay inside the
-      // contact band and the overlap removal afterwards has little to undo.
-      extended_at = it;
-      att.scale = 1 + p.attraction_shell;
-      att.reach = reach_cap;
-      att.attraction = p.attraction_force;
-      nl.xref.clear();
-      stall_since = it;
-    } else if (stalled && att.attraction < 8 * p.attraction_force) {
-      att.attraction *= 2;  // pull harder (the overlap removal undoes the extra squeeze)
-      stall_since = it;
-    }
-    if (it - stall_since > 20000) break;  // no growth of Z even at the strongest pull: saturated
-    if ((it % snap_every == 0 || z >= snap_z + 0.02) && z >= z_goal - 1) {
-      if (ring.size() == ring_max) ring.erase(ring.begin());
-      ring.push_back({z, it, s});
-      snap_z = z;
-    }
-    if (z >= z_goal + loss) {
-      const double zf = trial_at(s);
-      if (accepted) break;
-      if (zf < z_goal) {
-        loss = z - zf;
-        ring.clear();  // everything so far is below the goal
-        ring.push_back({z, it, s});
-      } else {
-        // Overshoot: bisect over the snapshots (the first one is below the goal, or unknown).
-        std::size_t lo = 0, hi = ring.size();
-        while (hi - lo > 1 && !accepted) {
-          const std::size_t mid = (lo + hi) / 2;
-          if (trial_at(ring[mid].sys) < z_goal)
-            lo = mid;
-          else
-            hi = mid;
-        }
-        if (accepted) break;
-        // Nothing below the goal to go back to (the only snapshot is the state that overshot):
-        // Z only grows from here.
-        if (ring.empty() || ring[lo].it == it) break;
-        // Z jumps across the window between snapshots: resume from the last one below, slower.
-        s = ring[lo].sys;
-        loss = std::max(0.0, ring[lo].z - z_goal) + 0.5 * z_window;
-        ring.clear();
-        nl.xref.clear();
-        att.attraction *= 0.5;
-      }
-      continue;
-    }
-#pragma omp parallel for num_threads(threads) schedule(static)
+#pragma omp parallel for num_threads(g.threads) schedule(static)
     for (int k = 0; k < n3; ++k) {
       s.v[k] = (s.v[k] + dt * s.f[k]) / (1 + damping * dt);
       s.x[k] += dt * s.v[k];
     }
-    ++it;
+    ++g.it;
   }
-  if (!accepted) trial_at(s);  // the Z where the attraction stopped, for the message (or a late hit)
-  if (!accepted && best.n > 0) {
-    result = std::move(best);
-    accepted = true;
+  if (!g.accepted) g.trial_at(s);  // the Z where the attraction stopped, for the message (or a late hit)
+  if (!g.accepted && g.best.n > 0) {
+    g.result = std::move(g.best);
+    g.accepted = true;
   }
-  if (!accepted) {
-    throw UnreachablePacking("packing: mean Z0 = " + fmt_double(z_goal) + " not reached at density " +
-                                 fmt_double(p.density) + " within " + std::to_string(it) +
+  if (!g.accepted) {
+    throw UnreachablePacking("packing: mean Z0 = " + fmt_double(g.z_goal) + " not reached at density " +
+                                 fmt_double(p.density) + " within " + std::to_string(g.it) +
                                  " attraction iterations (Z under attraction, before overlap removal, peaked at " +
-                                 fmt_double(z_max_seen) + "); closest Z reached: " + fmt_double(best_z),
-                             best_z);
+                                 fmt_double(g.z_max_seen) + "); closest Z reached: " + fmt_double(g.best_z),
+                             g.best_z);
   }
-  const double t3 = seconds_since(t_start);
+  g.t3 = seconds_since(g.t_start);
+}
 
-  Configuration c = to_configuration(result, R0);
-  const CoordinationStats st = coordination_stats(c, p.contact_eta);
+// The accepted state in metres, checked against the acceptance tolerances with the exact
+// contact count; throws UnreachablePacking when outside.
+Configuration checked_result(const Generation& g, CoordinationStats& st) {
+  const PackingParams& p = g.p;
+  Configuration c = to_configuration(g.result, g.R0);
+  st = coordination_stats(c, p.contact_eta);
   const double rho = c.density();
-  if (std::abs(rho - p.density) > p.density_tolerance || std::abs(st.mean_z - z_goal) > p.z_tolerance ||
+  if (std::abs(rho - p.density) > p.density_tolerance || std::abs(st.mean_z - g.z_goal) > p.z_tolerance ||
       st.max_overlap_fraction > p.max_overlap_fraction)
     throw UnreachablePacking("packing: final check failed (density " + fmt_double(rho) + ", Z " +
                                  fmt_double(st.mean_z) + ", largest overlap " +
                                  fmt_double(st.max_overlap_fraction) + "); closest Z reached: " +
                                  fmt_double(st.mean_z),
                              st.mean_z);
+  return c;
+}
 
-  // Metadata: parameters, achieved statistics, timings.
+// Metadata: parameters, achieved statistics, timings.
+void write_metadata(const Generation& g, const CoordinationStats& st, Configuration& c) {
+  const PackingParams& p = g.p;
   auto& m = c.meta;
   m["generator"] = "sinter green packing (three-step)";
   m["model_version"] = SINTER_MODEL_VERSION;
@@ -861,7 +935,7 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
                           fmt_double(p.max_overlap_fraction);
   m["seed"] = std::to_string(p.seed);
   m["threads"] = std::to_string(p.threads);
-  m["density"] = fmt_double(rho);
+  m["density"] = fmt_double(c.density());
   m["mean_z"] = fmt_double(st.mean_z);
   std::string hist;
   for (std::size_t k = 0; k < st.histogram.size(); ++k) hist += (k ? "," : "") + std::to_string(st.histogram[k]);
@@ -879,21 +953,37 @@ Configuration generate_packing(const PackingParams& p, const std::function<void(
   m["size.sd_ln_r"] = fmt_double(std::sqrt(std::max(0.0, sl2 / n - (sl / n) * (sl / n))));
   m["size.mean_r_m"] = fmt_double(sr / n);
   m["size.r3_mean_cbrt_m"] = fmt_double(std::cbrt(sr3 / n));
-  m["growth.final_scale"] = fmt_double(scale);
-  m["growth.inflated_to"] = fmt_double(inflated_to);  // 0: no soft inflation (step 2b)
-  m["attraction.extended_at"] = std::to_string(extended_at);  // -1: no extended attraction
-  m["iterations.growth"] = std::to_string(grow_iters);
-  m["iterations.inflation"] = std::to_string(inflation_iters);  // step 2b's share of iterations.growth
-  m["iterations.attraction"] = std::to_string(it);
-  m["iterations.removal"] = std::to_string(removal_iters);
-  m["removal_trials"] = std::to_string(trials);
-  m["time_s.total"] = fmt_double(seconds_since(t_start));
-  m["time_s.placement"] = fmt_double(t1);
-  m["time_s.growth"] = fmt_double(t2 - t1);  // with the soft inflation and its overlap removal
-  m["time_s.inflation"] = fmt_double(t_inflation);  // step 2b's share of time_s.growth, without its overlap removal
-  m["time_s.attraction"] = fmt_double(t3 - t2 - (t_removal - t_removal_growth));
-  m["time_s.removal"] = fmt_double(t_removal - t_removal_growth);
-  report(4, it, st.mean_z, st.max_overlap_fraction);
+  m["growth.final_scale"] = fmt_double(g.scale);
+  m["growth.inflated_to"] = fmt_double(g.inflated_to);  // 0: no soft inflation (step 2b)
+  m["attraction.extended_at"] = std::to_string(g.extended_at);  // -1: no extended attraction
+  m["iterations.growth"] = std::to_string(g.grow_iters);
+  m["iterations.inflation"] = std::to_string(g.inflation_iters);  // step 2b's share of iterations.growth
+  m["iterations.attraction"] = std::to_string(g.it);
+  m["iterations.removal"] = std::to_string(g.removal_iters);
+  m["removal_trials"] = std::to_string(g.trials);
+  m["time_s.total"] = fmt_double(seconds_since(g.t_start));
+  m["time_s.placement"] = fmt_double(g.t1);
+  m["time_s.growth"] = fmt_double(g.t2 - g.t1);  // with the soft inflation and its overlap removal
+  m["time_s.inflation"] = fmt_double(g.t_inflation);  // step 2b's share of time_s.growth, without its overlap removal
+  const double t_removal_attraction = g.t_removal - g.t_removal_growth;
+  m["time_s.attraction"] = fmt_double(g.t3 - g.t2 - t_removal_attraction);
+  m["time_s.removal"] = fmt_double(t_removal_attraction);
+}
+
+}  // namespace
+
+Configuration generate_packing(const PackingParams& p, const std::function<void(const PackingProgress&)>& progress) {
+  validate_packing_params(p);
+  Generation g(p, progress);
+  set_up_system(g);
+  place(g);
+  grow(g);
+  inflate(g);
+  attract(g);
+  CoordinationStats st;
+  Configuration c = checked_result(g, st);
+  write_metadata(g, st, c);
+  g.report(4, g.it, st.mean_z, st.max_overlap_fraction);
   return c;
 }
 
