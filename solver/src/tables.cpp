@@ -173,13 +173,19 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
   out.source = path;
   out.psi_deg = psi;
   out.sc.z = 6;
-  out.sc.branches.push_back(branch("sc/closed_pores"));
-  out.sc.branches.push_back(branch("sc/open_pores"));
-  // The branch switch lies between the last closed-pore row and the first open-pore row of the
-  // data, trusted or not (psi60: 1.71 and 1.72, so s_jump = 1.715 as its README states).
-  out.sc.s_jump = 0.5 * (all_s["sc/closed_pores"].second + all_s["sc/open_pores"].first);
-  if (!(out.sc.s_jump > out.sc.branches[0].hi() - 1e-12 && out.sc.s_jump < out.sc.branches[1].lo()))
-    throw InputError(path + ": sc branches overlap in s");
+  // A table may lack a trusted closed-pore branch (psi45: no converged closed-pore state while
+  // the force is attractive, solver/data/psi45-README.md); sc is then the open branch alone.
+  if (rows.count("sc/closed_pores")) {
+    out.sc.branches.push_back(branch("sc/closed_pores"));
+    out.sc.branches.push_back(branch("sc/open_pores"));
+    // The branch switch lies between the last closed-pore row and the first open-pore row of
+    // the data, trusted or not (psi60: 1.71 and 1.72, so s_jump = 1.715 as its README states).
+    out.sc.s_jump = 0.5 * (all_s["sc/closed_pores"].second + all_s["sc/open_pores"].first);
+    if (!(out.sc.s_jump > out.sc.branches[0].hi() - 1e-12 && out.sc.s_jump < out.sc.branches[1].lo()))
+      throw InputError(path + ": sc branches overlap in s");
+  } else {
+    out.sc.branches.push_back(branch("sc/open_pores"));
+  }
   out.bcc.z = 8;
   out.bcc.branches.push_back(branch("bcc/open_pores"));
   return out;

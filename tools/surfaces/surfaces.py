@@ -32,8 +32,11 @@ CONVERGED = 1e-6     # re-minimising after the +-delta excursions changes E by l
 
 COLUMNS = ["lattice", "Z", "psi_deg", "s", "branch", "X", "Fhat", "Fhat_force_balance",
            "Fhat_energy", "rel_disagreement", "trusted", "f_lattice", "f_bcc",
-           "refine", "vertices", "energy_rechange", "topology_ok", "evolver",
-           "generated"]
+           "refine", "vertices", "energy_grain", "energy_rechange", "topology_ok", "schedule",
+           "evolver", "generated"]
+# energy_grain: the interfacial energy of one grain (its free surface and its half of each GB) in
+# units of gamma_s R^2. Where both sc branches exist at one s, the lower energy is the equilibrium:
+# the crossing of the two is the pinch-off (SURFACES-METHOD.md: s = 1.715 at psi = 60).
 
 
 def minimise(steps):
@@ -54,7 +57,7 @@ def relax(rounds):
     return f"kk := 0; do {{ g 10; u; V; kk += 1 }} while kk < {rounds};"
 
 
-def script(mesh, refine):
+def script(mesh, refine, use_newton=None):
     if mesh.lattice == "bcc":
         out = [relax(60)]
         for _ in range(refine):
@@ -63,9 +66,12 @@ def script(mesh, refine):
         out = ["g 30;"]
         for _ in range(refine):
             out += ["r;", "g 20;", "u;", "V;", "g 20;", "u;"]
-    # bcc: the symmetric state of the wedge is a true minimum, so Newton steps (`hessian`)
-    # converge in 2-3 steps where the hessian_seek rounds crawl (minutes of CPU per point).
-    settle = newton if mesh.lattice == "bcc" else minimise
+    # bcc and sc open pores: the state is a true minimum of the cell, so Newton steps (`hessian`)
+    # converge in 2-3 steps where the hessian_seek rounds crawl (bcc: minutes of CPU per point; sc
+    # open at refinement 2: E after the +-delta excursions 7-9e-6 off, 1.2e-6 with Newton; at
+    # refinement 3 Newton takes 5 s of CPU per point, docs/surfaces.md).
+    uses_newton = (mesh.lattice == "bcc" or mesh.branch == "open_pores") if use_newton is None else use_newton
+    settle = newton if uses_newton else minimise
     out += [settle(50), settle(20)]
     body_p = " ".join(f'printf "P{b} %.15g\\n", body[{b}].pressure;' for b in sorted(mesh.bodies))
     out += ['printf "E0 %.15g\\n", total_energy;', body_p,
@@ -74,10 +80,10 @@ def script(mesh, refine):
             'foreach facet ff do printf "F %d %d %d %d\\n", ff.color, ff.vertex[1].id, '
             'ff.vertex[2].id, ff.vertex[3].id;']
     s0 = repr(mesh.s)
-    # bcc: each excursion starts from the minimum at s (Newton from s + delta straight to
+    # Newton: each excursion starts from the minimum at s (Newton from s + delta straight to
     # s - delta can diverge).
     for tag, val in (("EP", f"{s0} + {DELTA}"), ("EM", f"{s0} - {DELTA}"), ("EB", s0)):
-        back = [f"ss := {s0};", settle(20)] if tag == "EP" and mesh.lattice == "bcc" else []
+        back = [f"ss := {s0};", settle(20)] if tag == "EP" and uses_newton else []
         out += [f"ss := {val};", settle(20), f'printf "{tag} %.15g\\n", total_energy;'] + back
     if mesh.lattice == "bcc":
         # The pressure as dE/dV with both volumes changed by +-VOL_STEP (relative): independent
@@ -89,13 +95,13 @@ def script(mesh, refine):
     return "\n".join(out) + "\n"
 
 
-def run_evolver(mesh, refine):
+def run_evolver(mesh, refine, use_newton=None):
     with tempfile.TemporaryDirectory(prefix="sinter-se-") as tmp:
         fe, cmd = os.path.join(tmp, "cell.fe"), os.path.join(tmp, "run.cmd")
         with open(fe, "w") as f:
             f.write(mesh.datafile())
         with open(cmd, "w") as f:
-            f.write(script(mesh, refine))
+            f.write(script(mesh, refine, use_newton))
         p = subprocess.run([EVOLVER, "-x", "-f", cmd, fe], capture_output=True, text=True,
                            stdin=subprocess.DEVNULL, timeout=3600)
     if p.returncode != 0 and "E0 " not in p.stdout:
@@ -224,6 +230,8 @@ def topology_ok(mesh, verts, faces):
         free2 = {v for colour, *vs in faces if colour == em.FREE2 for v in vs}
         return (all(verts[v][2] > tol and verts[v][0] < h - tol for v in gb_v) and
                 all(verts[v][0] < h - tol for v in free1) and all(verts[v][2] > tol for v in free2))
+    if not all(-tol <= c <= h + tol for p in verts.values() for c in p):
+        return False  # the grain left its cell (a lost state)
     on_two_walls = [v for v in gb_v if sum(abs(verts[v][k] - h) < tol for k in range(3)) >= 2]
     if mesh.branch == "open_pores":
         return not on_two_walls  # GB discs do not touch
@@ -235,10 +243,25 @@ def topology_ok(mesh, verts, faces):
 
 def compute_point(lattice, branch, s, psi, refine):
     mesh = em.BUILDERS[(lattice, branch)](s, psi)
-    text = run_evolver(mesh, refine)
-    vals, verts, faces = parse(text)
+    if lattice == "sc" and branch == "open_pores":
+        # Newton steps first (cheap); where they fail the trust rules (psi = 45: some states blow
+        # up or stall), the line-search schedule, which never raises the energy (2-8x the cost).
+        # The row records the schedule it comes from.
+        row = measure(mesh, parse(run_evolver(mesh, refine, use_newton=True)), refine, "newton")
+        if row["trusted"]:
+            return row
+        return measure(mesh, parse(run_evolver(mesh, refine, use_newton=False)), refine, "seek")
+    return measure(mesh, parse(run_evolver(mesh, refine)), refine,
+                   "newton" if lattice == "bcc" else "seek")
+
+
+def measure(mesh, parsed, refine, schedule):
+    """One table row from the final state of one Evolver run."""
+    vals, verts, faces = parsed
+    lattice, branch, s, psi = mesh.lattice, mesh.branch, mesh.s, mesh.psi
     row = {"lattice": lattice, "Z": 6 if lattice == "sc" else 8, "psi_deg": f"{psi:.1f}",
-           "s": f"{s:.4f}", "branch": branch, "refine": refine, "vertices": len(verts)}
+           "s": f"{s:.4f}", "branch": branch, "refine": refine, "vertices": len(verts),
+           "schedule": schedule}
     f_sc, f_bcc = 1 - (4 * math.pi / 3) / s ** 3, 1 - math.pi * math.sqrt(3) / s ** 3
     row["f_lattice"] = f"{f_sc if lattice == 'sc' else f_bcc:.5f}"
     row["f_bcc"] = f"{f_bcc:.5f}"
@@ -257,6 +280,9 @@ def compute_point(lattice, branch, s, psi, refine):
     F_E = per * (vals["EP"] - vals["EM"]) / (2 * DELTA)
     dis = abs(F_fb - F_E) / abs(F_E)
     rechange = abs(vals["EB"] - vals["E0"])
+    # The cell holds 1/8 of the grain (sc octant) or 1/24 of a grain's share (bcc wedge: 1/48 of
+    # two grains and 1/6 of a GB, of which each grain has four halves).
+    row["energy_grain"] = f"{(8 if lattice == 'sc' else 24) * vals['E0']:.7f}"
     topo = topology_ok(mesh, verts, faces)
     trusted = topo and rechange < CONVERGED and dis < AGREE
     row.update(X=f"{math.sqrt(A / math.pi):.5f}",
@@ -373,6 +399,8 @@ def main(argv):
     t.add_argument("--jobs", type=int, default=2)
     t.add_argument("--step", type=float, default=0.01)
     t.add_argument("--like", help="take the s values of this CSV (e.g. the shipped psi60.csv)")
+    t.add_argument("--grid", help="lattice/branch=lo:hi[:step][+lo:hi[:step]],... s values per branch (step default --step) "
+                   "(default: the psi = 60 ranges of DEFAULT_GRID; each angle moves the branch ends)")
     t.add_argument("--only", help="lattice/branch,... to compute (default all three)")
     t.add_argument("--out", required=True)
     p = sub.add_parser("point")
@@ -388,6 +416,9 @@ def main(argv):
                    help="lattice/branch/s,... e.g. sc/open_pores/1.9,sc/closed_pores/1.69")
     f.add_argument("--jobs", type=int, default=2)
     f.add_argument("--out", required=True)
+    m = sub.add_parser("merge", help="join tables (e.g. branches computed at different refinements)")
+    m.add_argument("inputs", nargs="+")
+    m.add_argument("--out", required=True)
     c = sub.add_parser("compare")
     c.add_argument("new")
     c.add_argument("ref")
@@ -405,6 +436,21 @@ def main(argv):
             points = {}
             for r in read_csv(a.like):
                 points.setdefault((r["lattice"], r["branch"]), []).append(float(r["s"]))
+        if a.grid:
+            if a.like:
+                raise SystemExit("--grid and --like both give the s values: use one")
+            points = {}
+            for item in a.grid.split(","):
+                key, _, rng = item.partition("=")
+                key = tuple(key.split("/"))
+                if key not in DEFAULT_GRID or any(seg.count(":") not in (1, 2) for seg in rng.split("+")):
+                    raise SystemExit(f"--grid {item!r}: expected lattice/branch=lo:hi[:step][+lo:hi[:step]...] "
+                                     f"with lattice/branch one of {', '.join('/'.join(k) for k in DEFAULT_GRID)}")
+                ss = set()
+                for seg in rng.split("+"):
+                    lo, hi, *step = (float(x) for x in seg.split(":"))
+                    ss.update(grid(lo, hi, step[0] if step else a.step))
+                points[key] = sorted(ss)
         if a.only:
             keep = {tuple(k.split("/")) for k in a.only.split(",")}
             points = {k: v for k, v in (points or {k: grid(*r, a.step) for k, r in DEFAULT_GRID.items()}).items()
@@ -422,6 +468,23 @@ def main(argv):
                 rows.append(r)
                 write_refinement(rows, levels, a.out)
         print(open(a.out).read())
+        return 0
+    if a.cmd == "merge":
+        rows, seen = [], {}
+        for path in a.inputs:
+            for r in read_csv(path):
+                k = (r["lattice"], r["branch"], f"{float(r['s']):.4f}")
+                if k in seen:
+                    raise SystemExit(f"merge: {'/'.join(k)} is in both {seen[k]} and {path}")
+                seen[k] = path
+                rows.append(r)
+        if len({r["psi_deg"] for r in rows}) > 1:
+            raise SystemExit("merge: the inputs are for different angles: " +
+                             ", ".join(sorted({r["psi_deg"] for r in rows})))
+        order = {("sc", "closed_pores"): 0, ("sc", "open_pores"): 1, ("bcc", "open_pores"): 2}
+        rows.sort(key=lambda r: (order[(r["lattice"], r["branch"])], float(r["s"])))
+        write_csv(rows, a.out)
+        print(f"wrote {len(rows)} rows to {a.out}")
         return 0
     if a.cmd == "compare":
         res = compare(read_csv(a.new), read_csv(a.ref))
