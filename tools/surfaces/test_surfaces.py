@@ -4,6 +4,7 @@ and the bcc wedge at refinement 1 against the shipped psi60.csv (refinement 4). 
 import os
 import shutil
 import sys
+import tempfile
 import unittest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -50,6 +51,21 @@ class CoarsePsi60(unittest.TestCase):
         rows[5]["Fhat"] = f"{float(rows[5]['Fhat']) * 1.01:.5f}"
         worst = max(d["Fhat"] for _, d, _ in surfaces.compare(rows, surfaces.read_csv(SHIPPED)))
         self.assertAlmostEqual(worst, 0.01, delta=2e-5)
+
+    def test_merge_joins_parts_and_refuses_a_row_twice(self):
+        rows = surfaces.read_csv(SHIPPED)
+        with tempfile.TemporaryDirectory() as d:
+            a, b, out = (os.path.join(d, n) for n in ("a.csv", "b.csv", "out.csv"))
+            surfaces.write_csv([r for r in rows if r["lattice"] == "bcc"], a)
+            surfaces.write_csv([r for r in rows if r["lattice"] == "sc"], b)
+            surfaces.main(["merge", a, b, "--out", out])
+            self.assertEqual([(r["lattice"], r["branch"], r["s"]) for r in surfaces.read_csv(out)],
+                             [(r["lattice"], r["branch"], r["s"]) for r in rows])
+            os.remove(out)
+            with self.assertRaises(SystemExit) as e:
+                surfaces.main(["merge", a, SHIPPED, "--out", out])
+            self.assertIn("bcc/open_pores/1.7900 is in both", str(e.exception))
+            self.assertFalse(os.path.exists(out))
 
 
 if __name__ == "__main__":
