@@ -6,9 +6,13 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include "sinter/configuration.hpp"
+#include "sinter/params.hpp"
+#include "sinter/tables.hpp"
 #include "support/lattices.hpp"
+#include "support/one_contact_ode.hpp"
 #include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -127,4 +131,64 @@ TEST_F(CliSimulate, FinalConfigurationWithABadNameIsRefusedBeforeTheRun) {
   EXPECT_NE(r.err.find("directory does not exist"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
   EXPECT_FALSE(fs::exists(dir / "final.txt"));
+}
+
+TEST_F(CliSimulate, EachShippedDihedralAngleRunsOnItsOwnTable) {
+  // The sc lattice of SetUp (s0 = 2, R = 75 nm) to density 0.65 at 45, 60 and 75 degrees: the CSV's
+  // s(t) follows the one-contact ODE integrated with that angle's table (MODEL.md section 10) and
+  // misses the ODE of the neighbouring angle's table by more than the tolerance, so the run read its
+  // own table. An angle between the shipped ones is refused, listing them, and writes nothing.
+  // Error-controlled steps (3e-4 per step): own table measured <= 7.5e-5, the neighbouring
+  // angle's table 3e-3 to 1e-2.
+  const double R = 75e-9, tol = 1e-3;
+  const std::vector<double> angles{45, 60, 75};
+  for (std::size_t a = 0; a < angles.size(); ++a) {
+    const double psi = angles[a], other = angles[a == 1 ? 0 : 1];
+    const std::string tag = "psi" + std::to_string(static_cast<int>(psi));
+    std::ofstream(dir / (tag + ".json")) << "{\"stop\": {\"density\": 0.65}, \"output\": {\"every_density\": 0.01}, "
+                                         << "\"material\": {\"dihedral_psi_deg\": " << psi << "}}";
+    const fs::path out = dir / (tag + ".csv");
+    const Result r = run("simulate --packing " + (dir / "sc.sinp").string() + " --params " +
+                         (dir / (tag + ".json")).string() + " --out " + out.string());
+    ASSERT_EQ(r.status, 0) << tag << ": " << r.err;
+    std::ifstream in(out);
+    std::string line;
+    std::getline(in, line);
+    std::vector<double> times, s_sim;
+    while (std::getline(in, line)) {
+      std::stringstream ss(line);
+      std::string cell;
+      std::getline(ss, cell, ',');  // step
+      std::getline(ss, cell, ',');
+      const double t = std::stod(cell);
+      std::getline(ss, cell, ',');  // temperature
+      std::getline(ss, cell, ',');
+      const double density = std::stod(cell);
+      if (t <= 0) continue;
+      times.push_back(t);
+      s_sim.push_back(std::cbrt(4 * M_PI / (3 * density)));  // sc: density = (4 pi / 3) / s^3
+    }
+    ASSERT_GE(times.size(), 5u) << tag;
+    auto worst_against = [&](double table_psi) {
+      sinter::SimulationParams p;
+      const auto s_ode = sinter::test::integrate_one_contact(p, sinter::shipped_equilibrium_surfaces(table_psi).sc,
+                                                             2.0, R, times, 0.05);
+      double worst = 0;
+      for (std::size_t k = 0; k < times.size(); ++k) worst = std::max(worst, std::abs(s_sim[k] / s_ode[k] - 1));
+      return worst;
+    };
+    const double own = worst_against(psi), neighbour = worst_against(other);
+    EXPECT_LT(own, tol) << tag;
+    EXPECT_GT(neighbour, tol) << tag << " against the table of " << other;
+    std::printf("%s: %zu samples, worst relative error in s against the ODE of its table %.3g, of %g degrees %.3g\n",
+                tag.c_str(), times.size(), own, other, neighbour);
+  }
+  std::ofstream(dir / "psi50.json") << R"({"stop": {"density": 0.6}, "material": {"dihedral_psi_deg": 50}})";
+  const std::string never = (dir / "psi50.csv").string();
+  const Result r = run("simulate --packing " + (dir / "sc.sinp").string() + " --params " +
+                       (dir / "psi50.json").string() + " --out " + never);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.err.find("material.dihedral_psi_deg = 50"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("shipped: 45, 60, 75 degrees"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(never));
 }

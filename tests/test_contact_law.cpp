@@ -169,16 +169,15 @@ TEST(ContactLaw, VariantsAndOptions) {
 
 TEST(Tables, ShippedAnglesAreTheFilesAndOthersAreRefusedByName) {
   const auto angles = shipped_dihedral_angles();
-  ASSERT_FALSE(angles.empty());
-  EXPECT_NE(std::find(angles.begin(), angles.end(), 60.0), angles.end());
-  EXPECT_EQ(shipped_equilibrium_surfaces(60).psi_deg, 60);
+  EXPECT_EQ(angles, (std::vector<double>{45, 60, 75}));  // solver/data/psi45.csv, psi60.csv, psi75.csv
+  for (double psi : angles) EXPECT_EQ(shipped_equilibrium_surfaces(psi).psi_deg, psi);
   try {
     shipped_table_path(52.5);
     FAIL() << "52.5 degrees has no table";
   } catch (const InputError& e) {
     const std::string msg = e.what();
     EXPECT_NE(msg.find("material.dihedral_psi_deg = 52.5"), std::string::npos) << msg;
-    EXPECT_NE(msg.find("shipped: 60"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("shipped: 45, 60, 75 degrees"), std::string::npos) << msg;
   }
   EXPECT_THROW(shipped_equilibrium_surfaces(52.5), InputError);
 }

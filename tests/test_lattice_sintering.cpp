@@ -21,6 +21,7 @@ struct LatticeCase {
   int z;
   double stop_density;
   StepControl control;
+  double psi_deg = 60;  // selects the shipped table (solver/data/psi<angle>.csv)
 };
 
 class LatticeSintering : public ::testing::TestWithParam<LatticeCase> {};
@@ -30,6 +31,7 @@ TEST_P(LatticeSintering, FollowsOneContactOde) {
   const double R = 75e-9, s0 = 2.0;
   const Configuration c = lc.bcc ? test::bcc_lattice(3, R, s0) : test::sc_lattice(4, R, s0);
   SimulationParams p;
+  p.material.dihedral_psi_deg = lc.psi_deg;
   p.stop.density = lc.stop_density;
   p.quasi_static.integrator = Integrator::heun;
   p.quasi_static.step_control = lc.control;
@@ -54,7 +56,7 @@ TEST_P(LatticeSintering, FollowsOneContactOde) {
     EXPECT_EQ(s.z_histogram[lc.z], static_cast<int>(c.size()));
     times.push_back(s.t_s);
   }
-  const auto& tables = shipped_equilibrium_surfaces();
+  const auto& tables = shipped_equilibrium_surfaces(lc.psi_deg);
   const std::vector<double> s_ode =
       test::integrate_one_contact(p, lc.bcc ? tables.bcc : tables.sc, s0, R, times, 0.05);
   // box edge over s: sc 4 spacings; bcc 3 cells of edge a = 2 d / sqrt(3)
@@ -74,7 +76,14 @@ INSTANTIATE_TEST_SUITE_P(Lattices, LatticeSintering,
                          ::testing::Values(LatticeCase{"sc", false, 6, 0.78, StepControl::strain},
                                            LatticeCase{"bcc", true, 8, 0.88, StepControl::strain},
                                            LatticeCase{"sc_error_control", false, 6, 0.78, StepControl::error},
-                                           LatticeCase{"bcc_error_control", true, 8, 0.88, StepControl::error}),
+                                           LatticeCase{"bcc_error_control", true, 8, 0.88, StepControl::error},
+                                           // Other shipped angles: stop inside each table's trusted
+                                           // range (sc open from s = 1.77, density 0.755, at both;
+                                           // bcc from 1.79 / 1.83, density 0.949 / 0.888).
+                                           LatticeCase{"sc_psi45", false, 6, 0.74, StepControl::strain, 45},
+                                           LatticeCase{"bcc_psi45", true, 8, 0.88, StepControl::strain, 45},
+                                           LatticeCase{"sc_psi75", false, 6, 0.74, StepControl::strain, 75},
+                                           LatticeCase{"bcc_psi75", true, 8, 0.87, StepControl::strain, 75}),
                          [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace

@@ -276,9 +276,9 @@ TEST(StudyErrors, EachClassOfBadInputNamesFileAndPointer) {
       {"schema: missing z0 axis", patched([](ojson& d) { d["axes"].erase("z0"); }),
        {"mini.json: /axes: expected the required key \"z0\", got an object without it"}},
       {"unshipped dihedral angle",
-       patched([](ojson& d) { d["base"]["material"]["dihedral_psi_deg"] = 45; }),
+       patched([](ojson& d) { d["base"]["material"]["dihedral_psi_deg"] = 50; }),
        {"/material/dihedral_psi_deg (resolved parameters)",
-        "material.dihedral_psi_deg = 45: no equilibrium-surface table ships", "(shipped: 60 degrees"}},
+        "material.dihedral_psi_deg = 50: no equilibrium-surface table ships", "(shipped: 45, 60, 75 degrees"}},
       {"unreadable table", patched([](ojson& d) { d["base"]["model"]["table_path"] = "/nonexistent.csv"; }),
        {"/model/table_path (resolved parameters)", "cannot read the equilibrium-surface table"}},
       {"schema: bad name", patched([](ojson& d) { d["name"] = "a b"; }),
@@ -289,6 +289,20 @@ TEST(StudyErrors, EachClassOfBadInputNamesFileAndPointer) {
     ASSERT_FALSE(msg.empty()) << c.what;
     for (const auto& part : c.parts)
       EXPECT_NE(msg.find(part), std::string::npos) << c.what << "\n -> " << msg;
+  }
+}
+
+TEST(Study, ShippedDihedralAnglesPlanAsDistinctRuns) {
+  // 45 and 75 degrees ship (solver/data/psi45.csv, psi75.csv): a study at each plans, and no run
+  // id coincides with one of the 60-degree study or of the other angle.
+  std::set<std::string> seen = run_ids(load(mini()));
+  const std::size_t per_study = seen.size();
+  for (double psi : {45.0, 75.0}) {
+    ojson doc = mini();
+    doc["base"]["material"]["dihedral_psi_deg"] = psi;
+    const Study s = load(doc);
+    ASSERT_EQ(s.runs.size(), per_study) << psi;
+    for (const auto& r : s.runs) EXPECT_TRUE(seen.insert(r.id).second) << psi << ": " << r.id;
   }
 }
 
