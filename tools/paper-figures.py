@@ -2,12 +2,14 @@
 """The seed paper's figures from a campaign database (and, for Figure 2, from `sinter law`).
 
     python3 tools/paper-figures.py DB OUTDIR [--study NAME] [--sinter PATH]
+    python3 tools/paper-figures.py --fig2-only OUTDIR [--sinter PATH]   (no database: Figure 2 only)
 
 Reads only the database's documented views (docs/store.md) with Python's sqlite3 and draws
 with gnuplot (pngcairo). Writes into OUTDIR:
   fig1b_initial_density_z.png   initial density against initial mean Z, every sample
   fig1c_initial_z_hist.png      histograms of the initial coordination, setups 1 and 2
-  fig2_law.png                  X and the paper's Y against porosity for Z = 4, 6, 8, 10 (shipped tables)
+  fig2_law.png                  X and the paper's Y against porosity for Z = 4, 6, 8, 10 (psi = 60 table)
+  fig2_law_psi<angle>.png       the same for each other shipped half dihedral angle
   fig3a_density_setups12.png    density against time, setups 1 and 2 (variable Z)
   fig3b_density_setups34.png    the same, setups 3 and 4
   fig3c_density_setup2_models.png  setup 2: variable-Z against constant-Z = 8
@@ -187,19 +189,29 @@ def fig2(sinter, out_png, tmpdir, psi=60.0):
             plots.append(f'"{path}" using 1:{col} with lines lw 2 lc rgb "{COLORS[k]}" title "Z = {z:g}"')
             plots.append(f'"{path}" using 1:($4 > 0 ? ${col} : 1/0) with points pt 7 ps 0.4 '
                          f'lc rgb "{COLORS[k]}" notitle')
-        script += f'set title "Fig. 2, psi = {psi:g} deg: {name} (dots: outside the trusted table range)" font ",10"\n' \
+        script += f'set title "Fig. 2, psi = {psi:g} deg: {name}\\n(dots: outside the trusted table range)" font ",10"\n' \
                   f'set ylabel "{ylabel}"\nplot ' + ", ".join(plots) + "\n"
     gnuplot(script + "unset multiplot\n", out_png)
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("db")
+    ap.add_argument("db", nargs="?")
     ap.add_argument("outdir")
+    ap.add_argument("--fig2-only", action="store_true",
+                    help="only Figure 2 (the law of every shipped angle), without a database")
     ap.add_argument("--study", default=None, help="only this study (default: every run in the db)")
     ap.add_argument("--sinter", default=os.path.join(os.path.dirname(__file__), "..", "build", "release",
                                                        "app", "sinter"))
     a = ap.parse_args()
+    if a.fig2_only != (a.db is None):
+        die("give either DB OUTDIR or --fig2-only OUTDIR")
+    if a.fig2_only:
+        os.makedirs(a.outdir, exist_ok=True)
+        with tempfile.TemporaryDirectory() as tmp:
+            for psi in shipped_angles():
+                fig2(a.sinter, os.path.join(a.outdir, f"fig2_law_psi{psi:g}.png"), tmp, psi)
+        return
     db = studydb.open_db(a.db, "paper-figures")
     runs = load_runs(db, a.study)
     os.makedirs(a.outdir, exist_ok=True)
