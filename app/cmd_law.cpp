@@ -2,7 +2,9 @@
 // equal spheres, as CSV: what Figure 2 of the paper plots, and a check of the tables by eye.
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "commands.hpp"
@@ -17,6 +19,7 @@ struct LawOptions {
   double s_min = 1.60, s_max = 2.06;
   int points = 231;
   double psi_deg = 60;
+  TableExtrapolation extrapolation = TableExtrapolation::linear;
 };
 
 void run_law(const LawOptions& o) {
@@ -27,6 +30,7 @@ void run_law(const LawOptions& o) {
   Material m;
   m.dihedral_psi_deg = o.psi_deg;
   ModelOptions opt;  // pair_mean with z_i = z_j = Z: the law's Z is Z itself
+  opt.table_extrapolation = o.extrapolation;
   const auto& tables = shipped_equilibrium_surfaces(o.psi_deg);
   const ContactLaw law = ContactLaw::at(m, opt, tables, 1500, 6);
   const double R = 1;  // X and Fhat are dimensionless; any radius gives the same numbers
@@ -51,6 +55,11 @@ void register_law(CLI::App& app) {
   c->add_option("--s-max", o->s_max, "Largest s");
   c->add_option("--points", o->points, "Points per Z");
   c->add_option("--psi", o->psi_deg, "Half dihedral angle in degrees (a shipped table)");
+  c->add_option("--extrapolation", o->extrapolation, "Outside the trusted ranges: linear or hold_force")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, TableExtrapolation>{{"linear", TableExtrapolation::linear},
+                                                    {"hold_force", TableExtrapolation::hold_force}},
+          CLI::ignore_case));
   c->callback([o] { run_law(*o); });
 }
 

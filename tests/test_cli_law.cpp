@@ -30,3 +30,31 @@ TEST(CliLaw, PrintsTheShippedTablesAtZ6AndZ8AndTheBlendBetween) {
   }
   EXPECT_EQ(rows, 12);
 }
+
+// --extrapolation hold_force: below the bcc table's trusted end F̂ stays at its end value (8
+// significant digits printed: 1e-7 relative) while the default's line rises; an unknown
+// treatment is refused by name.
+TEST(CliLaw, HoldForceHoldsTheBccForceBelowItsTrustedEnd) {
+  TempDir t("law_hold");
+  const double lo = sinter::shipped_equilibrium_surfaces().bcc.branches[0].lo();
+  const double f_end = sinter::shipped_equilibrium_surfaces().bcc(lo).Fhat;
+  auto fhat_at_16 = [&](const char* treatment) {
+    const Result r = run_sinter({"law", "--z", "8", "--s-min", "1.6", "--s-max", "1.7", "--points", "2",
+                                 "--extrapolation", treatment}, t.path);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    std::istringstream in(r.out);
+    std::string line;
+    std::getline(in, line);
+    std::getline(in, line);
+    double z, s, por, w, X, F;
+    int oor;
+    EXPECT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%d", &z, &s, &por, &w, &X, &F, &oor), 7) << line;
+    EXPECT_EQ(oor, 1);
+    return F;
+  };
+  EXPECT_NEAR(fhat_at_16("hold_force"), f_end, 1e-7 * f_end);
+  EXPECT_GT(fhat_at_16("linear"), 2 * f_end);
+  const Result bad = run_sinter({"law", "--extrapolation", "hold"}, t.path);
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("--extrapolation"), std::string::npos) << bad.err;
+}

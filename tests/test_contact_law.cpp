@@ -167,6 +167,34 @@ TEST(ContactLaw, VariantsAndOptions) {
   EXPECT_TRUE(law.evaluate(R, R, 1.75 * R, 7, 7).out_of_range);
 }
 
+// model.table_extrapolation = hold_force: outside a branch's trusted range Fhat stays at its
+// value at the trusted end and X goes on linearly; inside, the law is bitwise the default's.
+TEST(ContactLaw, HoldForceKeepsTheEndForceAndTheLinearNeck) {
+  Material m;
+  const auto& t = shipped_equilibrium_surfaces();
+  ModelOptions o;
+  o.variant = ModelVariant::constant_z8;  // bcc alone (weight 1)
+  const ContactLaw linear = ContactLaw::at(m, o, t, 1500, 8);
+  o.table_extrapolation = TableExtrapolation::hold_force;
+  const ContactLaw hold = ContactLaw::at(m, o, t, 1500, 8);
+  const double R = 75e-9, lo = t.bcc.branches[0].lo(), hi = t.bcc.branches[0].hi();
+  auto fhat = [&](const ContactLaw& law, double s) {
+    return law.evaluate(R, R, s * R, 8, 8).sintering_force_N / (m.surface_energy_J_m2 * R);
+  };
+  for (double s : {lo, 1.9, 2.0, hi}) {
+    EXPECT_EQ(fhat(hold, s), fhat(linear, s)) << "s " << s;
+    EXPECT_EQ(hold.evaluate(R, R, s * R, 8, 8).neck_ratio, linear.evaluate(R, R, s * R, 8, 8).neck_ratio);
+  }
+  for (double s : {1.79, 1.7, 1.6, 1.2}) {
+    const auto c = hold.evaluate(R, R, s * R, 8, 8);
+    EXPECT_NEAR(fhat(hold, s), fhat(linear, lo), 1e-12 * fhat(linear, lo)) << "s " << s;
+    EXPECT_EQ(c.neck_ratio, linear.evaluate(R, R, s * R, 8, 8).neck_ratio) << "s " << s;
+    EXPECT_TRUE(c.out_of_range);
+  }
+  EXPECT_GT(fhat(linear, 1.7), 1.5 * fhat(hold, 1.7));  // the default's steep rise (5.9 against 3.5)
+  EXPECT_NEAR(fhat(hold, 2.1), fhat(linear, hi), 1e-12 * fhat(linear, hi));
+}
+
 TEST(Tables, ShippedAnglesAreTheFilesAndOthersAreRefusedByName) {
   const auto angles = shipped_dihedral_angles();
   EXPECT_EQ(angles, (std::vector<double>{45, 60, 75}));  // solver/data/psi45.csv, psi60.csv, psi75.csv

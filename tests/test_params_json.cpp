@@ -144,13 +144,13 @@ TEST(ParamsJson, StructSizesTripWireForNewFields) {
   // to_json), studies/schema/*.json and, for SimulationParams, tests/golden/identity.py;
   // otherwise two different runs could share one id. These sizes (x86-64, g++ 12) catch that.
   EXPECT_EQ(sizeof(Material), 56u);
-  EXPECT_EQ(sizeof(ModelOptions), 64u);
+  EXPECT_EQ(sizeof(ModelOptions), 72u);
   EXPECT_EQ(sizeof(QuasiStaticOptions), 80u);
   EXPECT_EQ(sizeof(StopCriteria), 24u);
   EXPECT_EQ(sizeof(OutputOptions), 32u);
   EXPECT_EQ(sizeof(TemperatureSegment), 32u);
   EXPECT_EQ(sizeof(ExplicitOptions), 64u);
-  EXPECT_EQ(sizeof(SimulationParams), 416u);
+  EXPECT_EQ(sizeof(SimulationParams), 424u);
   EXPECT_EQ(sizeof(PackingParams), 208u);
 }
 
@@ -169,17 +169,30 @@ TEST(ParamsJson, EarlySamplingKeysAreWrittenOnlyWhenOn) {
   EXPECT_NO_THROW(detail::validate_against_schema(out, "params.schema.json", "early"));
 }
 
-TEST(ParamsJson, StartRatesKeyIsWrittenOnlyWhenNotTheDefault) {
-  EXPECT_FALSE(to_json(SimulationParams{})["quasi_static"].contains("start_rates"));
-  const json in = json::parse(R"({"quasi_static": {"start_rates": "predicted"}})");
-  const SimulationParams p = simulation_params_from_json(in, "x");
-  EXPECT_EQ(p.quasi_static.start_rates, StartRates::predicted);
-  const json out = to_json(p);
-  EXPECT_EQ(out["quasi_static"]["start_rates"], "predicted");
-  EXPECT_EQ(to_json(simulation_params_from_json(out, "x")), out);
-  EXPECT_NO_THROW(detail::validate_against_schema(out, "params.schema.json", "start_rates"));
-  EXPECT_THROW(simulation_params_from_json(json::parse(R"({"quasi_static": {"start_rates": "guessed"}})"), "x"),
-               InputError);
+// Options written into a run's parameters only when not the default (so that the ids of the
+// runs without them stay): absent by default, read and written back, in the schema, and a wrong
+// value refused.
+TEST(ParamsJson, OptionalKeysAreWrittenOnlyWhenNotTheDefault) {
+  struct Case {
+    const char *section, *key, *value, *wrong;
+    std::function<bool(const SimulationParams&)> is_set;
+  } cases[] = {
+      {"quasi_static", "start_rates", "predicted", "guessed",
+       [](const SimulationParams& p) { return p.quasi_static.start_rates == StartRates::predicted; }},
+      {"model", "table_extrapolation", "hold_force", "hold",
+       [](const SimulationParams& p) { return p.model.table_extrapolation == TableExtrapolation::hold_force; }},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.key);
+    EXPECT_FALSE(to_json(SimulationParams{})[c.section].contains(c.key));
+    const SimulationParams p = simulation_params_from_json(json{{c.section, {{c.key, c.value}}}}, "x");
+    EXPECT_TRUE(c.is_set(p));
+    const json out = to_json(p);
+    EXPECT_EQ(out[c.section][c.key], c.value);
+    EXPECT_EQ(to_json(simulation_params_from_json(out, "x")), out);
+    EXPECT_NO_THROW(detail::validate_against_schema(out, "params.schema.json", c.key));
+    EXPECT_THROW(simulation_params_from_json(json{{c.section, {{c.key, c.wrong}}}}, "x"), InputError);
+  }
 }
 
 TEST(ParamsJson, ResolvedFormsPassTheShippedSchema) {

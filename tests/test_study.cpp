@@ -60,7 +60,8 @@ TEST(Study, ShippedStudiesExpandToTheDocumentedCounts) {
                {"paper.json", 72, 36},
                {"paper-early.json", 18, 18},
                {"paper-small.json", 24, 12},
-               {"examples/step-size-convergence.json", 40, 8}};
+               {"examples/step-size-convergence.json", 40, 8},
+               {"extrapolation.json", 96, 24}};
   for (const auto& c : cases) {
     const Study s = load_study(kStudies + c.file);
     EXPECT_EQ(s.runs.size(), c.runs) << c.file;
@@ -290,6 +291,22 @@ TEST(StudyErrors, EachClassOfBadInputNamesFileAndPointer) {
     for (const auto& part : c.parts)
       EXPECT_NE(msg.find(part), std::string::npos) << c.what << "\n -> " << msg;
   }
+}
+
+// Keys written only when not the default (start_rates, table_extrapolation, early sampling) are
+// still run parameters an axis may sweep; the default's runs keep the ids of a study without it.
+TEST(Study, AxesOverKeysWrittenOnlyWhenNotTheDefault) {
+  const std::set<std::string> plain = run_ids(load(mini()));
+  ojson doc = mini();
+  doc["axes"]["model.table_extrapolation"] = ojson::array({"linear", "hold_force"});
+  doc["axes"]["quasi_static.start_rates"] = ojson::array({"solved", "predicted"});
+  const Study s = load(doc);
+  ASSERT_EQ(s.runs.size(), 4 * plain.size());
+  std::size_t shared = 0;
+  for (const auto& r : s.runs) shared += plain.count(r.id);
+  EXPECT_EQ(shared, plain.size());  // linear + solved: the runs of the study without the axes
+  doc["axes"]["model.table_extrapolation"] = ojson::array({"linear", "held"});
+  EXPECT_THROW(load(doc), InputError);
 }
 
 TEST(Study, ShippedDihedralAnglesPlanAsDistinctRuns) {

@@ -30,14 +30,7 @@ STRONG = 1.10  # our reading of the paper's "strongly": Z0 = 4 takes at least 10
 
 
 stat = studydb.stat
-
-
-def fmt_stat(values, spec, nrep):
-    m, sd, n = stat(values)
-    if n == 0:
-        return "–"
-    t = format(m, spec) + (f" ± {format(sd, spec.lstrip('+'))}" if sd is not None else "")
-    return t + (f" (n={n})" if n < nrep else "")
+fmt_stat = studydb.fmt_stat
 
 
 def value_label(axis, value):

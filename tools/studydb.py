@@ -139,6 +139,15 @@ def stat(values):
     return m, sd, len(v)
 
 
+def fmt_stat(values, spec, nrep):
+    """'mean ± SD' of the finite values in format spec, '(n=k)' when fewer than nrep, '–' if none."""
+    m, sd, n = stat(values)
+    if n == 0:
+        return "–"
+    t = format(m, spec) + (f" ± {format(sd, spec.lstrip('+'))}" if sd is not None else "")
+    return t + (f" (n={n})" if n < nrep else "")
+
+
 def mean_sd(v, sd_of_one=0.0):
     """Mean and sample SD (n - 1) of v; the SD of a single value is sd_of_one."""
     m = sum(v) / len(v)

@@ -25,6 +25,8 @@ const std::initializer_list<std::pair<const char*, ContactZ>> kContactZ{
     {"pair_mean", ContactZ::pair_mean},
     {"global_mean", ContactZ::global_mean},
     {"fixed", ContactZ::fixed}};
+const std::initializer_list<std::pair<const char*, TableExtrapolation>> kTableExtrapolation{
+    {"linear", TableExtrapolation::linear}, {"hold_force", TableExtrapolation::hold_force}};
 const std::initializer_list<std::pair<const char*, SizeMapping>> kSizeMapping{
     {"overlap", SizeMapping::overlap}, {"paper_literal", SizeMapping::paper_literal}};
 const std::initializer_list<std::pair<const char*, TangentialLaw>> kTangentialLaw{
@@ -95,6 +97,7 @@ void read_model(ObjectReader& r, ModelOptions& m) {
   r.enumeration("tangential_law", m.tangential_law, kTangentialLaw);
   r.number("contact_eta", m.contact_eta, kEta);
   r.string("table_path", m.table_path);
+  r.enumeration("table_extrapolation", m.table_extrapolation, kTableExtrapolation);
   r.finish();
   // constant_z8 is the old model (Z = 8 on every contact): resolve it to what runs, so that the
   // run's identity and record say so and contact_z/z_fixed cannot make two ids for one run.
@@ -326,6 +329,8 @@ json to_json(const SimulationParams& p) {
   // Written only when not the default: the parameters, and so the run ids, of every run without
   // it stay what they were before the option existed.
   if (q.start_rates != StartRates::solved) j["quasi_static"]["start_rates"] = enum_name(q.start_rates, kStartRates);
+  if (o.table_extrapolation != TableExtrapolation::linear)
+    j["model"]["table_extrapolation"] = enum_name(o.table_extrapolation, kTableExtrapolation);
   return j;
 }
 

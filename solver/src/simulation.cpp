@@ -32,6 +32,7 @@ std::string params_fingerprint(const SimulationParams& p) {
   w.put(static_cast<int>(o.tangential_law));
   w.put(o.contact_eta);
   w.put_string(o.table_path);
+  if (o.table_extrapolation != TableExtrapolation::linear) w.put_string("table_extrapolation=hold_force");  // only when on
   w.put(p.temperature.start_K);
   for (const auto& s : p.temperature.segments) {
     w.put(static_cast<int>(s.kind));

@@ -118,6 +118,9 @@ inline ContactLaw ContactLaw::at(const Material& m, const ModelOptions& o,
   ContactLaw law;
   law.tables = &t;
   law.views = SurfaceViews(t.sc, t.bcc);
+  if (o.table_extrapolation == TableExtrapolation::hold_force)
+    for (BranchView* v : {&law.views.sc[0], &law.views.sc[1], &law.views.bcc})
+      v->dF[0] = v->dF[1] = 0;
   law.surface_energy_J_m2 = m.surface_energy_J_m2;
   law.kinetic_factor =
       kBoltzmann * temperature_K / (m.atomic_volume_m3 * grain_boundary_diffusivity(m, temperature_K));

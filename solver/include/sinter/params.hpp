@@ -20,6 +20,12 @@ enum class ContactZ { pair_mean, global_mean, fixed };
 enum class SizeMapping { overlap, paper_literal };
 enum class TangentialLaw { martin, scaled_normal };
 enum class ModelVariant { variable_z, constant_z8 };
+// Outside a table branch's trusted range: X and Fhat linear with the end slopes (default), or
+// hold_force: Fhat held at its value at the trusted end, X still linear (the neck keeps growing
+// with the overlap). Almost every such evaluation lies below the bcc branch's end (s < 1.82),
+// past which the open-pore bcc cell does not exist and no isolated-contact data can; the two
+// show how much the results rest on the choice (docs/model-choices.md, results/extrapolation/).
+enum class TableExtrapolation { linear, hold_force };
 
 struct ModelOptions {
   ModelVariant variant = ModelVariant::variable_z;
@@ -29,6 +35,7 @@ struct ModelOptions {
   TangentialLaw tangential_law = TangentialLaw::martin;
   double contact_eta = 1.008;                // contact when r_ij < eta (r_i + r_j)
   std::string table_path;                    // empty: the shipped psi60 table
+  TableExtrapolation table_extrapolation = TableExtrapolation::linear;
 };
 
 // One piece of a temperature program: a ramp at rate_K_s up to target_K, or a hold of
