@@ -141,8 +141,9 @@ TEST(PackingJson, RoundTripAndErrors) {
 
 TEST(ParamsJson, StructSizesTripWireForNewFields) {
   // A field added to params.hpp or PackingParams must also go into params_json.cpp (reader and
-  // to_json), studies/schema/*.json and, for SimulationParams, tests/golden/identity.py;
-  // otherwise two different runs could share one id. These sizes (x86-64, g++ 12) catch that.
+  // to_json; every_parameter_key if written only when not the default), studies/schema/*.json
+  // and, for SimulationParams in the default form, tests/golden/identity.py; otherwise two
+  // different runs could share one id. These sizes (x86-64, g++ 12) catch that.
   EXPECT_EQ(sizeof(Material), 56u);
   EXPECT_EQ(sizeof(ModelOptions), 72u);
   EXPECT_EQ(sizeof(QuasiStaticOptions), 80u);

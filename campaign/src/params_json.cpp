@@ -334,6 +334,14 @@ json to_json(const SimulationParams& p) {
   return j;
 }
 
+json every_parameter_key() {
+  SimulationParams p;  // each key that to_json writes only when not the default, switched on
+  p.quasi_static.start_rates = StartRates::predicted;
+  p.model.table_extrapolation = TableExtrapolation::hold_force;
+  p.output.early_every_density = 1e-4;
+  return to_json(p);
+}
+
 namespace {
 // The generator's protocol knobs (packing_generator.hpp), in one table for reader, writer and
 // the study's "packing" section: a knob added there is one line here.

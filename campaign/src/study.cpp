@@ -275,16 +275,6 @@ class StudyBuilder {
     return s;
   }
 
-  // Every key a run's parameters can have: the defaults' and those written only when not the
-  // default (placeholder values: check_axis_value reads each axis value for itself).
-  static json every_parameter_key() {
-    SimulationParams p;
-    p.quasi_static.start_rates = StartRates::predicted;
-    p.model.table_extrapolation = TableExtrapolation::hold_force;
-    p.output.early_every_density = 1e-4;
-    return to_json(p);
-  }
-
   void read_axes() {
     static const json defaults = every_parameter_key();
     const ojson& axes = doc_.at("axes");

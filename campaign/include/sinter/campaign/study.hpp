@@ -63,10 +63,13 @@ std::string format_plan_table(const Study& study);
 inline std::string short_id(const std::string& id) { return id.substr(0, 12); }
 
 // JSON <-> solver structs. Unknown keys and wrong types throw InputError naming `where` + path.
-// to_json emits every key (the resolved form); temperatures in C and ramps in K/min as given.
-// Variant constant_z8 resolves to contact_z "fixed" with z_fixed 8 (what runs).
+// to_json emits every key (the resolved form) but those written only when not the default (so
+// that older run ids stay); temperatures in C and ramps in K/min as given. Variant constant_z8
+// resolves to contact_z "fixed" with z_fixed 8 (what runs). every_parameter_key: a parameters
+// object with those optional keys too (placeholder values), for checking a parameter path.
 SimulationParams simulation_params_from_json(const nlohmann::json& j, const std::string& where);
 nlohmann::json to_json(const SimulationParams& p);
+nlohmann::json every_parameter_key();
 PackingParams packing_params_from_json(const nlohmann::json& j, const std::string& where);
 nlohmann::json to_json(const PackingParams& p);
 
