@@ -2,12 +2,12 @@
 // equal spheres, as CSV: what Figure 2 of the paper plots, and a check of the tables by eye.
 #include <cmath>
 #include <cstdio>
-#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "commands.hpp"
+#include "sinter/campaign/study.hpp"
 #include "sinter/contact_law.hpp"
 #include "sinter/types.hpp"
 
@@ -19,7 +19,7 @@ struct LawOptions {
   double s_min = 1.60, s_max = 2.06;
   int points = 231;
   double psi_deg = 60;
-  TableExtrapolation extrapolation = TableExtrapolation::linear;
+  std::string extrapolation = "linear";  // model.table_extrapolation, read by the params reader
 };
 
 void run_law(const LawOptions& o) {
@@ -29,8 +29,9 @@ void run_law(const LawOptions& o) {
     if (!(z >= 0 && z <= 20)) throw InputError("sinter law: Z must be in [0, 20]");
   Material m;
   m.dihedral_psi_deg = o.psi_deg;
-  ModelOptions opt;  // pair_mean with z_i = z_j = Z: the law's Z is Z itself
-  opt.table_extrapolation = o.extrapolation;
+  // pair_mean with z_i = z_j = Z: the law's Z is Z itself
+  const ModelOptions opt = campaign::simulation_params_from_json(
+      {{"model", {{"table_extrapolation", o.extrapolation}}}}, "sinter law --extrapolation").model;
   const auto& tables = shipped_equilibrium_surfaces(o.psi_deg);
   const ContactLaw law = ContactLaw::at(m, opt, tables, 1500, 6);
   const double R = 1;  // X and Fhat are dimensionless; any radius gives the same numbers
@@ -55,11 +56,7 @@ void register_law(CLI::App& app) {
   c->add_option("--s-max", o->s_max, "Largest s");
   c->add_option("--points", o->points, "Points per Z");
   c->add_option("--psi", o->psi_deg, "Half dihedral angle in degrees (a shipped table)");
-  c->add_option("--extrapolation", o->extrapolation, "Outside the trusted ranges: linear or hold_force")
-      ->transform(CLI::CheckedTransformer(
-          std::map<std::string, TableExtrapolation>{{"linear", TableExtrapolation::linear},
-                                                    {"hold_force", TableExtrapolation::hold_force}},
-          CLI::ignore_case));
+  c->add_option("--extrapolation", o->extrapolation, "Outside the trusted ranges: linear or hold_force");
   c->callback([o] { run_law(*o); });
 }
 

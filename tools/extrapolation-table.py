@@ -22,18 +22,10 @@ fmt = studydb.fmt_stat
 TREATMENTS = ("linear", "hold_force")
 
 
-def crossing(points, level):
-    """x where y first reaches level on [(x, y)] with y increasing (linear between samples)."""
-    for (x0, y0), (x1, y1) in zip(points, points[1:]):
-        if y0 < level <= y1:
-            return x0 + (x1 - x0) * (level - y0) / (y1 - y0)
-    return None
-
-
 def observe(con, r):
     tr = studydb.curve(con, r["run_id"], "t_s, density, mean_z, out_of_range_fraction")
-    r["t080"] = crossing([(t, d) for t, d, _, _ in tr], 0.80)
-    r["t085"] = crossing([(t, d) for t, d, _, _ in tr], 0.85)
+    r["t080"] = studydb.interpolate([(d, t) for t, d, _, _ in tr], 0.80)  # density rises along a run
+    r["t085"] = studydb.interpolate([(d, t) for t, d, _, _ in tr], 0.85)
     r["z085"] = studydb.interpolate([(d, z) for _, d, z, _ in tr], 0.85)
     r["oor085"] = studydb.interpolate([(d, f) for _, d, _, f in tr], 0.85)
 
