@@ -167,3 +167,42 @@ TEST(NeighborSearch, HalfListIsTheUpperHalfOfTheFullList) {
   ASSERT_GT(half.pairs.size(), 1000u);
   EXPECT_EQ(half.pairs, upper);
 }
+
+TEST(NeighborSearch, RefreshedRowsEqualBruteForceAtTheNewReferencePositions) {
+  // The generator's list after some particles moved: their rows searched anew, their old
+  // entries elsewhere replaced. The result must be the full list of the new positions (rows as
+  // sets, images nearest), with symmetric entries, as if built from scratch.
+  Flat f = flat(test::random_packing(1500, 1.0, 0.3, 0.5, 6));
+  const NeighborRequest q = {.list = NeighborRequest::List::full, .factor = 1.02, .skin = 0.3, .subdivisions = 2};
+  NeighborPairs list;
+  build_neighbor_list(q, f.x.data(), f.r.data(), f.n, f.box, list);
+  const double rmax = *std::max_element(f.r.begin(), f.r.end());
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int round = 0; round < 3; ++round) {  // refreshes on refreshes
+    std::vector<int> movers;
+    for (int i = round; i < f.n; i += 37) movers.push_back(i);
+    for (int m : movers)
+      for (int k = 0; k < 3; ++k) {  // a jump of up to 3 r_max, wrapped into the box
+        double& xk = f.x[3 * m + k];
+        xk += 3 * rmax * u(rng);
+        xk -= f.box * std::floor(xk / f.box);
+        if (!(xk < f.box)) xk = 0;
+      }
+    refresh_full_rows(q, f.x.data(), f.r.data(), f.n, f.box, movers, list);
+    const auto want = brute_rows(f, q);
+    long entries = 0;
+    for (int i = 0; i < f.n; ++i) {
+      std::vector<int> row(list.nbr.begin() + list.start[i], list.nbr.begin() + list.start[i + 1]);
+      for (int e = list.start[i]; e < list.start[i + 1]; ++e)
+        for (int k = 0; k < 3; ++k) {
+          const double d = f.x[3 * list.nbr[e] + k] - f.x[3 * i + k] + f.box * list.shift[3 * e + k];
+          EXPECT_LE(std::abs(d), 0.5 * f.box) << "round " << round << " pair " << i << ", " << list.nbr[e];
+        }
+      std::sort(row.begin(), row.end());
+      EXPECT_EQ(row, want[i]) << "round " << round << " row " << i;
+      entries += static_cast<long>(row.size());
+    }
+    EXPECT_GT(entries, 4L * f.n);
+  }
+}

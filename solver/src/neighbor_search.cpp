@@ -47,13 +47,18 @@ void build_half(const NeighborRequest& q, const double* xyz, const double* r, in
   std::sort(pairs.begin(), pairs.end());
 }
 
-// Each particle's row in a fixed order (by neighbour cell, then index): the threads fill
-// contiguous particle ranges, concatenated in order, so the list does not depend on their number.
-void build_full(const NeighborRequest& q, const double* x, const double* rad, int n, double L, double rmax,
-                NeighborPairs& out) {
-  const double factor = q.factor, reach = q.reach, skin = q.skin;
+// The grid a full list is searched on: cells of edge cutoff / subdivisions, where the cutoff is
+// the largest pair's factor * 2 r_max + reach + skin.
+CellList full_list_grid(const NeighborRequest& q, const double* x, int n, double L, double rmax) {
   CellList grid;
-  grid.build(x, n, L, factor * 2 * rmax + reach + skin, q.subdivisions, CellList::Binning::width);
+  grid.build(x, n, L, q.factor * 2 * rmax + q.reach + q.skin, q.subdivisions, CellList::Binning::width);
+  return grid;
+}
+
+// Appends particle i's row (by neighbour cell, then index) to vn and its shifts to vs.
+void append_full_row(const NeighborRequest& q, const CellList& grid, const double* x, const double* rad, double L,
+                     double rmax, int i, std::vector<int>& vn, std::vector<std::int8_t>& vs) {
+  const double factor = q.factor, reach = q.reach, skin = q.skin;
   const double h = grid.cell_width();
   const int nc = grid.cells_per_side();
   const std::vector<int>& cell_start = grid.cell_start();
@@ -61,6 +66,33 @@ void build_full(const NeighborRequest& q, const double* x, const double* rad, in
   // With enough cells a side the periodic image follows from the wrap of the cell index; with
   // fewer, each distinct cell once, nearest image.
   const bool by_cell = grid.images_by_cell();
+  const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = rad[i];
+  const double ci = factor * (ri + rmax) + reach + skin;  // i's largest cutoff
+  const int c = grid.cell_of(x + 3 * i);
+  const int cz = c % nc, cy = (c / nc) % nc, cx = c / (nc * nc);
+  const double local[3] = {xi - cx * h, yi - cy * h, zi - cz * h};
+  grid.for_each_cell_near(c, local, ci, [&](int cc, int wx, int wy, int wz) {
+    for (int b = cell_start[cc]; b < cell_start[cc + 1]; ++b) {
+      const int j = cell_part[b];
+      if (j == i) continue;
+      double d[3] = {x[3 * j] - xi, x[3 * j + 1] - yi, x[3 * j + 2] - zi};
+      int sh[3] = {-wx, -wy, -wz};
+      if (!by_cell)
+        for (int k = 0; k < 3; ++k) sh[k] = d[k] > 0.5 * L ? -1 : (d[k] < -0.5 * L ? 1 : 0);
+      for (int k = 0; k < 3; ++k) d[k] += L * sh[k];
+      const double cj = factor * (ri + rad[j]) + reach + skin;
+      if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= cj * cj) continue;
+      vn.push_back(j);
+      for (int k = 0; k < 3; ++k) vs.push_back(static_cast<std::int8_t>(sh[k]));
+    }
+  });
+}
+
+// Each particle's row in a fixed order (by neighbour cell, then index): the threads fill
+// contiguous particle ranges, concatenated in order, so the list does not depend on their number.
+void build_full(const NeighborRequest& q, const double* x, const double* rad, int n, double L, double rmax,
+                NeighborPairs& out) {
+  const CellList grid = full_list_grid(q, x, n, L, rmax);
   const int nt = std::max(1, std::min(q.threads, n));
   std::vector<std::vector<int>> tn(nt);
   std::vector<std::vector<std::int8_t>> ts(nt);
@@ -73,27 +105,8 @@ void build_full(const NeighborRequest& q, const double* x, const double* rad, in
     auto& vn = tn[t];
     auto& vs = ts[t];
     for (int i = i0; i < i1; ++i) {
-      const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = rad[i];
-      const double ci = factor * (ri + rmax) + reach + skin;  // i's largest cutoff
-      const int c = grid.cell_of(x + 3 * i);
-      const int cz = c % nc, cy = (c / nc) % nc, cx = c / (nc * nc);
-      const double local[3] = {xi - cx * h, yi - cy * h, zi - cz * h};
       const std::size_t before = vn.size();
-      grid.for_each_cell_near(c, local, ci, [&](int cc, int wx, int wy, int wz) {
-        for (int b = cell_start[cc]; b < cell_start[cc + 1]; ++b) {
-          const int j = cell_part[b];
-          if (j == i) continue;
-          double d[3] = {x[3 * j] - xi, x[3 * j + 1] - yi, x[3 * j + 2] - zi};
-          int sh[3] = {-wx, -wy, -wz};
-          if (!by_cell)
-            for (int k = 0; k < 3; ++k) sh[k] = d[k] > 0.5 * L ? -1 : (d[k] < -0.5 * L ? 1 : 0);
-          for (int k = 0; k < 3; ++k) d[k] += L * sh[k];
-          const double cj = factor * (ri + rad[j]) + reach + skin;
-          if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] >= cj * cj) continue;
-          vn.push_back(j);
-          for (int k = 0; k < 3; ++k) vs.push_back(static_cast<std::int8_t>(sh[k]));
-        }
-      });
+      append_full_row(q, grid, x, rad, L, rmax, i, vn, vs);
       count[i] = static_cast<int>(vn.size() - before);
     }
   }
@@ -118,6 +131,67 @@ void build_neighbor_list(const NeighborRequest& q, const double* xyz, const doub
     build_half(q, xyz, r, n, box, rmax, out.pairs);
   else
     build_full(q, xyz, r, n, box, rmax, out);
+}
+
+}  // namespace sinter
+
+namespace sinter {
+
+void refresh_full_rows(const NeighborRequest& q, const double* xyz, const double* r, int n, double box,
+                       const std::vector<int>& movers, NeighborPairs& list) {
+  const double rmax = n ? *std::max_element(r, r + n) : 0;
+  const CellList grid = full_list_grid(q, xyz, n, box, rmax);
+  std::vector<char> moved(n, 0);
+  for (int m : movers) moved[m] = 1;
+  // The movers' rows searched anew (in mover order, serially: they are few).
+  std::vector<int> mn, mstart{0};
+  std::vector<std::int8_t> ms;
+  for (int m : movers) {
+    append_full_row(q, grid, xyz, r, box, rmax, m, mn, ms);
+    mstart.push_back(static_cast<int>(mn.size()));
+  }
+  // The entries they give the other rows: (row, mover, shift seen from the row), by row, then mover.
+  struct Extra {
+    int row, mover;
+    std::int8_t sh[3];
+  };
+  std::vector<Extra> extra;
+  for (std::size_t a = 0; a < movers.size(); ++a)
+    for (int e = mstart[a]; e < mstart[a + 1]; ++e) {
+      const int j = mn[e];
+      if (moved[j]) continue;
+      extra.push_back({j, movers[a], {static_cast<std::int8_t>(-ms[3 * e]), static_cast<std::int8_t>(-ms[3 * e + 1]),
+                                      static_cast<std::int8_t>(-ms[3 * e + 2])}});
+    }
+  std::stable_sort(extra.begin(), extra.end(), [](const Extra& u, const Extra& v) { return u.row < v.row; });
+  NeighborPairs out;
+  out.start.assign(n + 1, 0);
+  out.nbr.reserve(list.nbr.size() + extra.size());
+  out.shift.reserve(list.shift.size() + 3 * extra.size());
+  std::size_t next_mover = 0, next_extra = 0;
+  for (int i = 0; i < n; ++i) {
+    if (moved[i]) {
+      for (int e = mstart[next_mover]; e < mstart[next_mover + 1]; ++e) {
+        out.nbr.push_back(mn[e]);
+        for (int k = 0; k < 3; ++k) out.shift.push_back(ms[3 * e + k]);
+      }
+      ++next_mover;
+    } else {
+      for (int e = list.start[i]; e < list.start[i + 1]; ++e) {
+        if (moved[list.nbr[e]]) continue;
+        out.nbr.push_back(list.nbr[e]);
+        for (int k = 0; k < 3; ++k) out.shift.push_back(list.shift[3 * static_cast<std::size_t>(e) + k]);
+      }
+      for (; next_extra < extra.size() && extra[next_extra].row == i; ++next_extra) {
+        out.nbr.push_back(extra[next_extra].mover);
+        for (int k = 0; k < 3; ++k) out.shift.push_back(extra[next_extra].sh[k]);
+      }
+    }
+    out.start[i + 1] = static_cast<int>(out.nbr.size());
+  }
+  list.start = std::move(out.start);
+  list.nbr = std::move(out.nbr);
+  list.shift = std::move(out.shift);
 }
 
 }  // namespace sinter

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <cstdint>
 #include <limits>
 #include <random>
@@ -99,25 +100,16 @@ Sums3 det_sums3(int n, int threads, const double* f, const double* v) {
 }
 
 // Full Verlet list (neighbor_search.hpp): every pair closer than factor (r_i + r_j) + reach +
-// skin (reach: an absolute extra range, used by the extended attraction of step 3), stored for
-// both particles, with the periodic image fixed at build time (positions are wrapped then).
+// skin (reach: an absolute extra range, used by the extended attraction of step 3) at the
+// particles' reference positions xref, stored for both particles, with the periodic image fixed
+// when the pair was listed (positions are wrapped then).
 struct NeighborList {
   NeighborPairs list;  // start, nbr, shift
   std::vector<double> xref;
   double factor = -1, reach = 0, skin = 0;
-  long builds = 0;
+  long builds = 0, refreshes = 0;
 
-  void build(System& s, double factor_in, double reach_in, double skin_in, int threads) {
-    factor = factor_in;
-    reach = reach_in;
-    skin = skin_in;
-    ++builds;
-    const double L = s.L;
-    for (auto& xi : s.x) {
-      xi -= L * std::floor(xi / L);
-      if (!(xi < L)) xi = 0;  // rounding at the upper edge
-    }
-    xref = s.x;
+  NeighborRequest request(int threads) const {
     NeighborRequest q;
     q.list = NeighborRequest::List::full;
     q.factor = factor;
@@ -125,26 +117,83 @@ struct NeighborList {
     q.skin = skin;
     q.subdivisions = kSub;
     q.threads = threads;
-    build_neighbor_list(q, s.x.data(), s.r.data(), s.n, L, list);
+    return q;
   }
 
-  // Rebuild when the needed cutoff grew or some particle moved more than skin/2.
-  void ensure(System& s, double factor_needed, double reach_needed, double skin_in, int threads) {
-    if (factor_needed <= factor && reach_needed <= reach && !xref.empty()) {
-      double m2 = 0;
-#pragma omp parallel for num_threads(threads) reduction(max : m2) schedule(static)
-      for (int i = 0; i < s.n; ++i) {
-        double d2 = 0;
-        for (int k = 0; k < 3; ++k) d2 += (s.x[3 * i + k] - xref[3 * i + k]) * (s.x[3 * i + k] - xref[3 * i + k]);
-        m2 = std::max(m2, d2);
-      }
-      // Valid while the cutoff margin left by a larger factor plus the skin covers the motion.
-      const double margin =
-          skin + (reach - reach_needed) + (factor - factor_needed) * 2 * *std::min_element(s.r.begin(), s.r.end());
-      if (4 * m2 < margin * margin) return;
-    }
-    build(s, factor_needed, reach_needed, skin_in, threads);
+  void build(System& s, double factor_in, double reach_in, double skin_in, int threads) {
+    factor = factor_in;
+    reach = reach_in;
+    skin = skin_in;
+    ++builds;
+    for (auto& xi : s.x) wrap(xi, s.L);
+    xref = s.x;
+    build_neighbor_list(request(threads), s.x.data(), s.r.data(), s.n, s.L, list);
   }
+
+  static void wrap(double& xi, double L) {
+    xi -= L * std::floor(xi / L);
+    if (!(xi < L)) xi = 0;  // rounding at the upper edge
+  }
+
+  double displacement2(const System& s, int i) const {
+    double d2 = 0;
+    for (int k = 0; k < 3; ++k) d2 += (s.x[3 * i + k] - xref[3 * i + k]) * (s.x[3 * i + k] - xref[3 * i + k]);
+    return d2;
+  }
+
+  // Keeps the list valid for the cutoff needed. A pair left out was at least its cutoff +
+  // margin apart at the reference positions and has closed in by at most the sum of its two
+  // displacements since, so the list holds while the two largest displacements sum to less than
+  // the margin. When they do not, the particles that moved more than a quarter of the margin get
+  // new reference positions and rows (refresh_full_rows), or all do when they are many: in step
+  // 2b one to twenty wandering particles set off a rebuild every ~17 iterations while the mean
+  // moved 0.003-0.01 median radii.
+  void ensure(System& s, double factor_needed, double reach_needed, double skin_in, int threads) {
+    if (factor_needed > factor || reach_needed > reach || xref.empty()) {
+      build(s, factor_needed, reach_needed, skin_in, threads);
+      return;
+    }
+    const int nt = std::max(1, threads);
+    std::vector<double> top(2 * nt, 0.0);  // per thread: the two largest squared displacements
+#pragma omp parallel num_threads(nt)
+    {
+      int t = 0;
+#ifdef _OPENMP
+      t = omp_get_thread_num();
+#endif
+      double a = 0, b = 0;  // a >= b
+#pragma omp for schedule(static)
+      for (int i = 0; i < s.n; ++i) {
+        const double d2 = displacement2(s, i);
+        if (d2 > b) {
+          b = d2 > a ? a : d2;
+          a = std::max(a, d2);
+        }
+      }
+      top[2 * t] = a;
+      top[2 * t + 1] = b;
+    }
+    std::sort(top.begin(), top.end(), std::greater<double>());
+    const double margin =
+        skin + (reach - reach_needed) + (factor - factor_needed) * 2 * *std::min_element(s.r.begin(), s.r.end());
+    if (std::sqrt(top[0]) + std::sqrt(top[1]) < margin) return;
+    std::vector<int> movers;
+    const double tau2 = 0.0625 * margin * margin;
+    for (int i = 0; i < s.n; ++i)
+      if (displacement2(s, i) > tau2) movers.push_back(i);
+    if (movers.size() > static_cast<std::size_t>(s.n / kRefreshShare)) {
+      build(s, factor_needed, reach_needed, skin_in, threads);
+      return;
+    }
+    ++refreshes;
+    for (int m : movers)
+      for (int k = 0; k < 3; ++k) {
+        wrap(s.x[3 * m + k], s.L);
+        xref[3 * m + k] = s.x[3 * m + k];
+      }
+    refresh_full_rows(request(threads), xref.data(), s.r.data(), s.n, s.L, movers, list);
+  }
+  static constexpr int kRefreshShare = 16;  // a full rebuild when more than 1 in this many moved
 };
 
 // Result of one force evaluation.
@@ -204,26 +253,20 @@ ForceSum compute_forces_k(System& s, const NeighborList& nl, const KernelParams&
       const double rsum = ri + rj;
       const double rs2 = rsum * rsum;
       if constexpr (K != Kernel::growth) zi += r2 < eta2 * rs2;
-      if constexpr (K == Kernel::attract) {
-        if (reach > 0) {
-          const double cut = std::max(cut_f * rsum, rsum + reach);
-          if (r2 >= cut * cut) continue;
-        } else if (r2 >= cut_f2 * rs2) {
-          continue;
-        }
-      }
       const double r = std::sqrt(r2);
       const double gap = c_f * rsum - r;
       const double ov = 0.5 * (gap + std::abs(gap));  // max(0, gap) without a branch, exact
       const double inv_r = 1 / r;
       double fmag = (K == Kernel::attract ? attraction : 0.0) - ov;  // along d: positive attracts
       if constexpr (K == Kernel::attract) {
-        if (ov > 0) {
-          // contact dashpot on the normal relative velocity (positive when separating)
-          const double vn = (v[3 * j] - v[3 * i]) * dx + (v[3 * j + 1] - v[3 * i + 1]) * dy +
-                            (v[3 * j + 2] - v[3 * i + 2]) * dz;
-          fmag += dashpot * vn * inv_r;
-        }
+        // Branch-free as well (the cutoff and the contact test were mispredicted for a large
+        // share of the pairs): a pair past the cutoff gets a zero weight, and the dashpot on the
+        // normal relative velocity (positive when separating) counts for overlapping pairs only.
+        const double vn = (v[3 * j] - v[3 * i]) * dx + (v[3 * j + 1] - v[3 * i + 1]) * dy +
+                          (v[3 * j + 2] - v[3 * i + 2]) * dz;
+        fmag += (ov > 0 ? dashpot : 0.0) * vn * inv_r;
+        const double cut = std::max(cut_f * rsum, rsum + reach);
+        fmag *= (reach > 0 ? r2 < cut * cut : r2 < cut_f2 * rs2) ? 1.0 : 0.0;
       }
       mi = std::max(mi, ov * std::max(inv_ri, inv_rad[j]));
       const double w = fmag * inv_r;
@@ -268,8 +311,11 @@ constexpr double kSkin = 0.3;
 // end state matters only through the gaps it leaves, and step 3 sets Z afterwards: 1e-5 took
 // 4-8x the iterations of 1e-4 (often hitting the budget) for the same Z histograms.
 constexpr double kInflationPathForceTol = 1e-3;
-constexpr double kInflationForceTol = 1e-4;
-constexpr double kInflationTightForceTol = 1e-5;  // when the loose end leaves Z too high
+// After the path, relaxed on through these rms forces until the overlap removal leaves Z below
+// Z0 - gap_trigger. Always relaxing to 1e-4 (then 1e-5 if needed) spent ~4,700 iterations at
+// 56,000 mono spheres going from 1e-3 to 1e-4, and a fixed loose end can land above the
+// trigger (then 1e-5 costs 4x more): the ladder stops at the first rung that suffices.
+constexpr double kInflationForceLadder[] = {1e-3, 3e-4, 1e-4, 3e-5, 1e-5};
 constexpr double kInflationIncrement = 0.01;  // largest radius-scale increment of step 2b
 
 struct RelaxResult {
@@ -692,23 +738,23 @@ void inflate(Generation& g) {
     for (int k = 1; k <= steps; ++k) {
       sc = k == steps ? target : sc + inc;
       g.grow.scale = sc;
-      // The intermediate increments are only a path: relaxed loosely; the last one tightly.
-      const double ftol = k < steps ? kInflationPathForceTol : kInflationForceTol;
-      RelaxResult rr = fire_relax(s, g.nl, g.grow, 0, 10 * p.growth_relax_budget, g.threads, ftol);
+      // The increments are only a path: relaxed loosely.
+      RelaxResult rr = fire_relax(s, g.nl, g.grow, 0, 10 * p.growth_relax_budget, g.threads, kInflationPathForceTol);
       g.grow_iters += rr.iterations;
       g.report(2, g.grow_iters, 0, rr.last.max_overlap);
     }
-    // Small samples can keep too many contacts at the loose end tolerance (400 particles:
-    // Z up to 4.0 after the removal, with Z0 = 4 to reach): then relax on, tightly.
     const double t_removal_before = g.t_removal;
-    System relaxed = s;
-    double z_inflated = g.remove_overlaps(relaxed);
-    if (!(z_inflated <= g.z_goal - p.gap_trigger)) {
-      RelaxResult rr = fire_relax(s, g.nl, g.grow, 0, 10 * p.growth_relax_budget, g.threads, kInflationTightForceTol);
-      g.grow_iters += rr.iterations;
-      g.report(2, g.grow_iters, 0, rr.last.max_overlap);
+    System relaxed;
+    double z_inflated = std::numeric_limits<double>::quiet_NaN();
+    for (double ftol : kInflationForceLadder) {
+      if (ftol < kInflationPathForceTol) {
+        RelaxResult rr = fire_relax(s, g.nl, g.grow, 0, 10 * p.growth_relax_budget, g.threads, ftol);
+        g.grow_iters += rr.iterations;
+        g.report(2, g.grow_iters, 0, rr.last.max_overlap);
+      }
       relaxed = s;
       z_inflated = g.remove_overlaps(relaxed);
+      if (z_inflated <= g.z_goal - p.gap_trigger) break;
     }
     s = std::move(relaxed);
     g.inflated_to = sc;
@@ -961,6 +1007,8 @@ void write_metadata(const Generation& g, const CoordinationStats& st, Configurat
   m["iterations.attraction"] = std::to_string(g.it);
   m["iterations.removal"] = std::to_string(g.removal_iters);
   m["removal_trials"] = std::to_string(g.trials);
+  m["neighbour_list.builds"] = std::to_string(g.nl.builds);  // steps 2 and 3 (the removal's own lists not counted)
+  m["neighbour_list.refreshes"] = std::to_string(g.nl.refreshes);
   m["time_s.total"] = fmt_double(seconds_since(g.t_start));
   m["time_s.placement"] = fmt_double(g.t1);
   m["time_s.growth"] = fmt_double(g.t2 - g.t1);  // with the soft inflation and its overlap removal

@@ -36,4 +36,12 @@ struct NeighborPairs {
 void build_neighbor_list(const NeighborRequest& request, const double* xyz, const double* r, int n, double box,
                          NeighborPairs& out);
 
+// Updates a full list built by `request` after the particles `movers` (ascending) got new
+// reference positions xyz (every position in [0, box)): their rows are searched anew, and in
+// the other rows their old entries are dropped and the new ones appended (in mover order). The
+// list then holds every pair closer than its cutoff at the reference positions, each particle's
+// own; the rows of a refreshed list are no longer in cell order.
+void refresh_full_rows(const NeighborRequest& request, const double* xyz, const double* r, int n, double box,
+                       const std::vector<int>& movers, NeighborPairs& list);
+
 }  // namespace sinter

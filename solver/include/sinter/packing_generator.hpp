@@ -29,7 +29,7 @@ inline constexpr double kMinContactEta = 1, kMaxContactEta = 1.2;
 
 // Part of every packing's identity (campaign/identity.cpp): bump it when generate_packing's
 // output for given parameters changes.
-inline constexpr const char* kPackingGeneratorVersion = "4";  // 2: soft inflation, extended attraction; 3: faster force pass and list (new bits); 4: looser step-2b relaxation, creep-started extended pull, culled list cells
+inline constexpr const char* kPackingGeneratorVersion = "5";  // 2: soft inflation, extended attraction; 3: faster force pass and list (new bits); 4: looser step-2b relaxation, creep-started extended pull, culled list cells; 5: neighbour-list rows refreshed for the particles that moved, step-2b relaxation ladder, branch-free step-3 kernel
 
 struct PackingParams {
   long n_particles = 1000;
