@@ -61,10 +61,10 @@ struct PackingParams {
   double attraction_reach = 2;          // step 3 extended: attraction also while r_ij < r_i + r_j + this
                                         // (capped by the box); shell = reach = 0: no extended attraction
   double removal_hold_force = 2e-5;     // overlap removal: weak attraction kept to hold contacts
-  double step3_dt = 0.2;                // step 3 damped dynamics: time step (mass 1, stiffness 1)
+  double step3_dt = 0.3;                // step 3 damped dynamics: time step (mass 1, stiffness 1); 0.2 until generator 5
   double step3_damping = 0.02;          // step 3: global viscous damping rate
   double min_growth_increment = 1e-4;   // step 2: stop growing when increments fall below this
-  long growth_relax_budget = 2000;      // step 2: FIRE iterations per increment before it counts as jammed
+  long growth_relax_budget = 1000;      // step 2: FIRE iterations per increment before it counts as jammed (2000 until generator 5: the jammed increment of the dense samples spent it all, and step 2b relaxes that state anyway)
   long max_iterations = 400000;         // step 3 budget before giving up (UnreachablePacking)
 };
 
