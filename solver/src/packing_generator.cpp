@@ -105,6 +105,13 @@ Sums3 det_sums3(int n, int threads, const double* f, const double* v) {
 // when the pair was listed (positions are wrapped then).
 struct NeighborList {
   NeighborPairs list;  // start, nbr, shift
+  // The same pairs once each (the force pass computes a pair once): row i holds its entries with
+  // j > i in full-row order; in_entry[in_start[j] ..) the half entries that name j, ascending.
+  struct Half {
+    std::vector<int> start, nbr, in_start, in_entry;
+    std::vector<std::int8_t> shift;
+  } half;
+  std::vector<double> pair_force;  // the two-pass kernel's per-entry buffer (3 per half entry)
   std::vector<double> xref;
   double factor = -1, reach = 0, skin = 0;
   long builds = 0, refreshes = 0;
@@ -128,6 +135,33 @@ struct NeighborList {
     for (auto& xi : s.x) wrap(xi, s.L);
     xref = s.x;
     build_neighbor_list(request(threads), s.x.data(), s.r.data(), s.n, s.L, list);
+    half_valid = false;
+  }
+
+  bool half_valid = false;
+  // The half rows of the current list (made when a kernel asks for them).
+  void ensure_half(int n) {
+    if (half_valid) return;
+    half_valid = true;
+    half.start.assign(n + 1, 0);
+    half.nbr.clear();
+    half.shift.clear();
+    half.in_start.assign(n + 1, 0);
+    for (int i = 0; i < n; ++i) {
+      for (int e = list.start[i]; e < list.start[i + 1]; ++e) {
+        const int j = list.nbr[e];
+        if (j <= i) continue;
+        half.nbr.push_back(j);
+        for (int k = 0; k < 3; ++k) half.shift.push_back(list.shift[3 * static_cast<std::size_t>(e) + k]);
+        ++half.in_start[j + 1];
+      }
+      half.start[i + 1] = static_cast<int>(half.nbr.size());
+    }
+    for (int i = 0; i < n; ++i) half.in_start[i + 1] += half.in_start[i];
+    half.in_entry.resize(half.nbr.size());
+    std::vector<int> fill(half.in_start.begin(), half.in_start.end() - 1);
+    for (std::size_t e = 0; e < half.nbr.size(); ++e) half.in_entry[fill[half.nbr[e]]++] = static_cast<int>(e);
+    pair_force.resize(3 * half.nbr.size());
   }
 
   static void wrap(double& xi, double L) {
@@ -192,6 +226,7 @@ struct NeighborList {
         xref[3 * m + k] = s.x[3 * m + k];
       }
     refresh_full_rows(request(threads), xref.data(), s.r.data(), s.n, s.L, movers, list);
+    half_valid = false;
   }
   static constexpr int kRefreshShare = 16;  // a full rebuild when more than 1 in this many moved
 };
@@ -203,13 +238,13 @@ struct ForceSum {
 };
 
 enum class Kernel {
-  growth,   // repulsion of spheres of radius scale * r (step 2)
-  attract,  // attraction within the range plus repulsion and a contact dashpot (step 3)
-  repel     // repulsion of the true spheres only (overlap removal)
+  growth,  // repulsion of spheres of radius scale * r (step 2)
+  attract  // attraction within the range plus repulsion and a contact dashpot (step 3; with the
+           // weak hold force and no dashpot, the overlap removal)
 };
 
 struct KernelParams {
-  Kernel kind = Kernel::repel;
+  Kernel kind = Kernel::attract;
   double scale = 1;       // growth: current radius scale
   double range = 0.5;     // attract: extra range, fraction of r_i + r_j
   double reach = 0;       // attract: extended range, absolute: acts while r_ij < max((1 + range)(r_i + r_j), r_i + r_j + reach)
@@ -218,30 +253,22 @@ struct KernelParams {
   double eta = 1.008;
 };
 
-// One pass over the list. The growth and repulsion kernels are written without a branch on
-// the pair distance (a pair outside contact has ov = 0): the branch was mispredicted for about
-// a third of the pairs. One division per pair, the largest overlap kept per particle.
-template <Kernel K>
-ForceSum compute_forces_k(System& s, const NeighborList& nl, const KernelParams& kp, int threads) {
+// Step 2's kernel, one pass over the full rows: each pair's force twice (once per particle), in
+// row order. Written without a branch on the pair distance (a pair outside contact has ov = 0):
+// the branch was mispredicted for about a third of the pairs. One division per pair.
+ForceSum growth_forces(System& s, const NeighborList& nl, const KernelParams& kp, int threads) {
   double maxov = 0;
-  long c2 = 0;
-  const double L = s.L, scale = kp.scale, reach = kp.reach, eta2 = kp.eta * kp.eta, attraction = kp.attraction,
-               dashpot = kp.dashpot;
-  const double cut_f = K == Kernel::attract ? 1 + kp.range : (K == Kernel::growth ? kp.scale : 1.0);
-  const double cut_f2 = cut_f * cut_f;
-  const double c_f = K == Kernel::repel ? 1.0 : scale;  // contact distance / (r_i + r_j)
+  const double L = s.L, c_f = kp.scale;  // contact distance / (r_i + r_j)
   const double* x = s.x.data();
-  const double* v = s.v.data();
   const double* rad = s.r.data();
   const double* inv_rad = s.inv_r.data();
   double* f = s.f.data();
   const int* nbr = nl.list.nbr.data();
   const int* start = nl.list.start.data();
   const std::int8_t* sh = nl.list.shift.data();
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(max : maxov) reduction(+ : c2)
+#pragma omp parallel for num_threads(threads) schedule(static) reduction(max : maxov)
   for (int i = 0; i < s.n; ++i) {
     double fx = 0, fy = 0, fz = 0, mi = 0;
-    long zi = 0;
     const double xi = x[3 * i], yi = x[3 * i + 1], zpos = x[3 * i + 2], ri = rad[i], inv_ri = inv_rad[i];
     for (int e = start[i]; e < start[i + 1]; ++e) {
       const int j = nbr[e];
@@ -249,27 +276,11 @@ ForceSum compute_forces_k(System& s, const NeighborList& nl, const KernelParams&
       const double dy = x[3 * j + 1] - yi + L * sh[3 * e + 1];
       const double dz = x[3 * j + 2] - zpos + L * sh[3 * e + 2];
       const double r2 = dx * dx + dy * dy + dz * dz;
-      const double rj = rad[j];
-      const double rsum = ri + rj;
-      const double rs2 = rsum * rsum;
-      if constexpr (K != Kernel::growth) zi += r2 < eta2 * rs2;
       const double r = std::sqrt(r2);
-      const double gap = c_f * rsum - r;
+      const double gap = c_f * (ri + rad[j]) - r;
       const double ov = 0.5 * (gap + std::abs(gap));  // max(0, gap) without a branch, exact
-      const double inv_r = 1 / r;
-      double fmag = (K == Kernel::attract ? attraction : 0.0) - ov;  // along d: positive attracts
-      if constexpr (K == Kernel::attract) {
-        // Branch-free as well (the cutoff and the contact test were mispredicted for a large
-        // share of the pairs): a pair past the cutoff gets a zero weight, and the dashpot on the
-        // normal relative velocity (positive when separating) counts for overlapping pairs only.
-        const double vn = (v[3 * j] - v[3 * i]) * dx + (v[3 * j + 1] - v[3 * i + 1]) * dy +
-                          (v[3 * j + 2] - v[3 * i + 2]) * dz;
-        fmag += (ov > 0 ? dashpot : 0.0) * vn * inv_r;
-        const double cut = std::max(cut_f * rsum, rsum + reach);
-        fmag *= (reach > 0 ? r2 < cut * cut : r2 < cut_f2 * rs2) ? 1.0 : 0.0;
-      }
       mi = std::max(mi, ov * std::max(inv_ri, inv_rad[j]));
-      const double w = fmag * inv_r;
+      const double w = -ov / r;
       fx += w * dx;
       fy += w * dy;
       fz += w * dz;
@@ -277,22 +288,107 @@ ForceSum compute_forces_k(System& s, const NeighborList& nl, const KernelParams&
     f[3 * i] = fx;
     f[3 * i + 1] = fy;
     f[3 * i + 2] = fz;
-    c2 += zi;
     maxov = std::max(maxov, mi);
   }
   ForceSum out;
-  out.max_overlap = K == Kernel::growth ? maxov / scale : maxov;
+  out.max_overlap = maxov / kp.scale;
+  return out;
+}
+
+// Step 3's kernel (attraction, and the overlap removal with its hold force) in two passes: each
+// pair's force once, over the half rows, into a per-entry buffer; then each particle sums its
+// entries in a fixed order (its own half row, then the entries naming it), so the forces do not
+// depend on the thread count. For this kernel's longer rows and heavier pair (dashpot, cutoff)
+// that is 1.3x faster than the one pass over full rows; for step 2's light pair it is slower.
+// The largest overlap and the contact count are taken over the pairs.
+ForceSum attract_forces(System& s, NeighborList& nl, const KernelParams& kp, int threads) {
+  nl.ensure_half(s.n);
+  double maxov = 0;
+  long c2 = 0;
+  const double L = s.L, scale = kp.scale, reach = kp.reach, eta2 = kp.eta * kp.eta, attraction = kp.attraction,
+               dashpot = kp.dashpot;
+  const double cut_f = 1 + kp.range;
+  const double cut_f2 = cut_f * cut_f;
+  const double c_f = scale;  // contact distance / (r_i + r_j)
+  const double* x = s.x.data();
+  const double* v = s.v.data();
+  const double* rad = s.r.data();
+  const double* inv_rad = s.inv_r.data();
+  double* f = s.f.data();
+  const int* nbr = nl.half.nbr.data();
+  const int* start = nl.half.start.data();
+  const std::int8_t* sh = nl.half.shift.data();
+  double* pf = nl.pair_force.data();
+#pragma omp parallel num_threads(threads)
+  {
+#pragma omp for schedule(static) reduction(max : maxov) reduction(+ : c2)
+    for (int i = 0; i < s.n; ++i) {
+      double mi = 0;
+      long zi = 0;
+      const double xi = x[3 * i], yi = x[3 * i + 1], zpos = x[3 * i + 2], ri = rad[i], inv_ri = inv_rad[i];
+      for (int e = start[i]; e < start[i + 1]; ++e) {
+        const int j = nbr[e];
+        const double dx = x[3 * j] - xi + L * sh[3 * e];
+        const double dy = x[3 * j + 1] - yi + L * sh[3 * e + 1];
+        const double dz = x[3 * j + 2] - zpos + L * sh[3 * e + 2];
+        const double r2 = dx * dx + dy * dy + dz * dz;
+        const double rj = rad[j];
+        const double rsum = ri + rj;
+        const double rs2 = rsum * rsum;
+        zi += r2 < eta2 * rs2;
+        const double r = std::sqrt(r2);
+        const double gap = c_f * rsum - r;
+        const double ov = 0.5 * (gap + std::abs(gap));  // max(0, gap) without a branch, exact
+        const double inv_r = 1 / r;
+        double fmag = attraction - ov;  // along d: positive attracts
+        {
+          // Branch-free as well (the cutoff and the contact test were mispredicted for a large
+          // share of the pairs): a pair past the cutoff gets a zero weight, and the dashpot on
+          // the normal relative velocity (positive when separating) counts for overlapping pairs.
+          const double vn = (v[3 * j] - v[3 * i]) * dx + (v[3 * j + 1] - v[3 * i + 1]) * dy +
+                            (v[3 * j + 2] - v[3 * i + 2]) * dz;
+          fmag += (ov > 0 ? dashpot : 0.0) * vn * inv_r;
+          const double cut = std::max(cut_f * rsum, rsum + reach);
+          fmag *= (reach > 0 ? r2 < cut * cut : r2 < cut_f2 * rs2) ? 1.0 : 0.0;
+        }
+        mi = std::max(mi, ov * std::max(inv_ri, inv_rad[j]));
+        const double w = fmag * inv_r;
+        pf[3 * e] = w * dx;
+        pf[3 * e + 1] = w * dy;
+        pf[3 * e + 2] = w * dz;
+      }
+      c2 += 2 * zi;
+      maxov = std::max(maxov, mi);
+    }
+    const int* in_start = nl.half.in_start.data();
+    const int* in_entry = nl.half.in_entry.data();
+#pragma omp for schedule(static)
+    for (int i = 0; i < s.n; ++i) {
+      double fx = 0, fy = 0, fz = 0;
+      for (int e = start[i]; e < start[i + 1]; ++e) {
+        fx += pf[3 * e];
+        fy += pf[3 * e + 1];
+        fz += pf[3 * e + 2];
+      }
+      for (int k = in_start[i]; k < in_start[i + 1]; ++k) {
+        const int e = in_entry[k];
+        fx -= pf[3 * e];
+        fy -= pf[3 * e + 1];
+        fz -= pf[3 * e + 2];
+      }
+      f[3 * i] = fx;
+      f[3 * i + 1] = fy;
+      f[3 * i + 2] = fz;
+    }
+  }
+  ForceSum out;
+  out.max_overlap = maxov;
   out.contacts2 = c2;
   return out;
 }
 
-ForceSum compute_forces(System& s, const NeighborList& nl, const KernelParams& kp, int threads) {
-  switch (kp.kind) {
-    case Kernel::growth: return compute_forces_k<Kernel::growth>(s, nl, kp, threads);
-    case Kernel::attract: return compute_forces_k<Kernel::attract>(s, nl, kp, threads);
-    case Kernel::repel: return compute_forces_k<Kernel::repel>(s, nl, kp, threads);
-  }
-  return {};
+ForceSum compute_forces(System& s, NeighborList& nl, const KernelParams& kp, int threads) {
+  return kp.kind == Kernel::growth ? growth_forces(s, nl, kp, threads) : attract_forces(s, nl, kp, threads);
 }
 
 double kernel_reach(const KernelParams& kp) { return kp.kind == Kernel::attract ? kp.reach : 0.0; }
@@ -301,7 +397,6 @@ double list_factor(const KernelParams& kp) {
   switch (kp.kind) {
     case Kernel::growth: return kp.scale;
     case Kernel::attract: return std::max(1 + kp.range, kp.eta);
-    case Kernel::repel: return kp.eta;
   }
   return 1;
 }
