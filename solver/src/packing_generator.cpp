@@ -886,16 +886,10 @@ struct Attraction {
   double snap_z = -1;
   long stall_since = 0, window_start = 0, creep_window_start = 0;
   double z_at_window = -1, z_at_creep_window = -1;
-  // The windows in iterations of dt = 0.2 (tuned there); they scale as 0.2 / dt, so that they
-  // span the same simulated time at any step-3 time step.
-  long creep_window = 500, creep_horizon = 1000, stall_window = 3000, saturation = 20000;
-  void set_windows(double dt) {
-    auto scaled = [dt](long iterations_at_02) { return std::max(1L, std::lround(iterations_at_02 * 0.2 / dt)); };
-    creep_window = scaled(500);
-    creep_horizon = scaled(1000);
-    stall_window = scaled(3000);
-    saturation = scaled(20000);
-  }
+  // Iteration counts, tuned at dt = 0.2 and kept at 0.3. Scaled by 0.2 / dt (the same simulated
+  // time) they started the extended pull in one setup-2 sample of three at Z0 = 6 (mean Z at
+  // density 0.80 then 0.3 higher in its runs) and saved only 1.5 of 25 s in setup 4 at Z0 = 6.
+  static constexpr long kCreepWindow = 500, kCreepHorizon = 1000, kStallWindow = 3000, kSaturation = 20000;
   double reach_cap = 0;  // the extended reach, capped so that the neighbour list fits the box
   double loss = 0;       // Z lost by overlap removal at the last trial
 };
@@ -904,19 +898,19 @@ struct Attraction {
 // extended attraction, then doubling the force.
 void adapt_pull(Generation& g, Attraction& a) {
   const PackingParams& p = g.p;
-  // Z creeps: at the rate of the last short window the goal is more than creep_horizon
+  // Z creeps: at the rate of the last short window the goal is more than kCreepHorizon
   // iterations away (12,000 particles at 0.631: Z 5.67 -> 5.95 from 1,000 to 5,000
   // iterations; the extended pull gains the rest in ~500). That starts the extended pull.
   bool creeping = false;
-  if (g.it - a.creep_window_start >= a.creep_window) {
+  if (g.it - a.creep_window_start >= Attraction::kCreepWindow) {
     const double gain = g.z_max_seen - a.z_at_creep_window, need = g.z_goal + a.loss - g.z_max_seen;
-    creeping = need * a.creep_window > a.creep_horizon * std::max(gain, 0.0);
+    creeping = need * Attraction::kCreepWindow > Attraction::kCreepHorizon * std::max(gain, 0.0);
     a.creep_window_start = g.it;
     a.z_at_creep_window = g.z_max_seen;
   }
-  // Z stalls (less than 0.03 gained in a window of 3000 iterations at dt = 0.2): pull harder.
+  // Z stalls (less than 0.03 gained in a window of 3000 iterations): pull harder.
   bool stalled = false;
-  if (g.it - a.window_start >= a.stall_window) {
+  if (g.it - a.window_start >= Attraction::kStallWindow) {
     stalled = g.z_max_seen < a.z_at_window + 0.03;
     a.window_start = g.it;
     a.z_at_window = g.z_max_seen;
@@ -992,7 +986,6 @@ void attract(Generation& g) {
                                z_now);
   }
   Attraction a;
-  a.set_windows(dt);
   a.reach_cap = std::max(
       0.0, std::min(p.attraction_reach, 0.999 * (0.5 * s.L - kSkin - list_factor(g.att) * 2 * s.rmax())));
   const int n3 = 3 * s.n;
@@ -1007,7 +1000,7 @@ void attract(Generation& g) {
       a.stall_since = g.it;
     }
     adapt_pull(g, a);
-    if (g.it - a.stall_since > a.saturation) break;  // no growth of Z even at the strongest pull: saturated
+    if (g.it - a.stall_since > Attraction::kSaturation) break;  // no growth of Z even at the strongest pull: saturated
     if ((g.it % Attraction::kSnapEvery == 0 || z >= a.snap_z + 0.02) && z >= g.z_goal - 1) {
       if (a.ring.size() == Attraction::kRingMax) a.ring.erase(a.ring.begin());
       a.ring.push_back({z, g.it, s});
