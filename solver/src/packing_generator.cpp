@@ -422,13 +422,35 @@ struct RelaxResult {
 
 // FIRE minimisation (Bitzek et al. 2006) of the purely repulsive kernels until the largest
 // overlap fraction is below `tol`, or (force_tol > 0) the rms force is below force_tol.
+// FIRE's own state, for a minimisation continued over several calls (the step-2b ladder: a
+// restart at dt0 with the velocities zeroed would lose the inertia built up on the way).
+struct FireState {
+  bool started = false;
+  double dt = 0, alpha = 0;
+  int n_pos = 0;
+};
+
 RelaxResult fire_relax(System& s, NeighborList& nl, const KernelParams& kp, double tol, long max_iter,
-                       int threads, double force_tol = 0) {
+                       int threads, double force_tol = 0, FireState* carry = nullptr) {
   const double dt0 = 0.05, dt_max = 0.3, f_inc = 1.1, f_dec = 0.5, alpha0 = 0.1, f_alpha = 0.99;
   const int n_min = 5;
   double dt = dt0, alpha = alpha0;
   int n_pos = 0;
-  std::fill(s.v.begin(), s.v.end(), 0.0);
+  if (carry && carry->started) {
+    dt = carry->dt;
+    alpha = carry->alpha;
+    n_pos = carry->n_pos;
+  } else {
+    std::fill(s.v.begin(), s.v.end(), 0.0);
+  }
+  struct Save {  // hands the state back on every return
+    FireState* to;
+    const double &dt, &alpha;
+    const int& n_pos;
+    ~Save() {
+      if (to) *to = FireState{true, dt, alpha, n_pos};
+    }
+  } save{carry, dt, alpha, n_pos};
   RelaxResult res;
   const int n3 = 3 * s.n;
   for (long it = 0; it < max_iter; ++it) {
@@ -842,9 +864,10 @@ void inflate(Generation& g) {
     const double t_removal_before = g.t_removal;
     System relaxed;
     double z_inflated = std::numeric_limits<double>::quiet_NaN();
+    FireState ladder;  // one minimisation down the ladder, paused at each rung
     for (double ftol : kInflationForceLadder) {
       if (ftol < kInflationPathForceTol) {
-        RelaxResult rr = fire_relax(s, g.nl, g.grow, 0, 10 * p.growth_relax_budget, g.threads, ftol);
+        RelaxResult rr = fire_relax(s, g.nl, g.grow, 0, 10 * p.growth_relax_budget, g.threads, ftol, &ladder);
         g.grow_iters += rr.iterations;
         g.report(2, g.grow_iters, 0, rr.last.max_overlap);
       }
