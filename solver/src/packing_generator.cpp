@@ -253,6 +253,16 @@ struct KernelParams {
   double eta = 1.008;
 };
 
+// The separation x_j + shift L - x_i of list entry e of particle i (its periodic image fixed in
+// the entry) into d; returns |d|^2. Both kernels read their pairs through it.
+inline double pair_separation(const double* x, int i, int j, const std::int8_t* shift, double L, double d[3]) {
+  for (int k = 0; k < 3; ++k) d[k] = x[3 * j + k] - x[3 * i + k] + L * shift[k];
+  return d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+}
+
+// max(0, gap) without a branch, exact.
+inline double positive_part(double gap) { return 0.5 * (gap + std::abs(gap)); }
+
 // Step 2's kernel, one pass over the full rows: each pair's force twice (once per particle), in
 // row order. Written without a branch on the pair distance (a pair outside contact has ov = 0):
 // the branch was mispredicted for about a third of the pairs. One division per pair.
@@ -269,21 +279,17 @@ ForceSum growth_forces(System& s, const NeighborList& nl, const KernelParams& kp
 #pragma omp parallel for num_threads(threads) schedule(static) reduction(max : maxov)
   for (int i = 0; i < s.n; ++i) {
     double fx = 0, fy = 0, fz = 0, mi = 0;
-    const double xi = x[3 * i], yi = x[3 * i + 1], zpos = x[3 * i + 2], ri = rad[i], inv_ri = inv_rad[i];
+    const double ri = rad[i], inv_ri = inv_rad[i];
     for (int e = start[i]; e < start[i + 1]; ++e) {
       const int j = nbr[e];
-      const double dx = x[3 * j] - xi + L * sh[3 * e];
-      const double dy = x[3 * j + 1] - yi + L * sh[3 * e + 1];
-      const double dz = x[3 * j + 2] - zpos + L * sh[3 * e + 2];
-      const double r2 = dx * dx + dy * dy + dz * dz;
-      const double r = std::sqrt(r2);
-      const double gap = c_f * (ri + rad[j]) - r;
-      const double ov = 0.5 * (gap + std::abs(gap));  // max(0, gap) without a branch, exact
+      double d[3];
+      const double r = std::sqrt(pair_separation(x, i, j, sh + 3 * e, L, d));
+      const double ov = positive_part(c_f * (ri + rad[j]) - r);
       mi = std::max(mi, ov * std::max(inv_ri, inv_rad[j]));
       const double w = -ov / r;
-      fx += w * dx;
-      fy += w * dy;
-      fz += w * dz;
+      fx += w * d[0];
+      fy += w * d[1];
+      fz += w * d[2];
     }
     f[3 * i] = fx;
     f[3 * i + 1] = fy;
@@ -325,20 +331,18 @@ ForceSum attract_forces(System& s, NeighborList& nl, const KernelParams& kp, int
     for (int i = 0; i < s.n; ++i) {
       double mi = 0;
       long zi = 0;
-      const double xi = x[3 * i], yi = x[3 * i + 1], zpos = x[3 * i + 2], ri = rad[i], inv_ri = inv_rad[i];
+      const double ri = rad[i], inv_ri = inv_rad[i];
       for (int e = start[i]; e < start[i + 1]; ++e) {
         const int j = nbr[e];
-        const double dx = x[3 * j] - xi + L * sh[3 * e];
-        const double dy = x[3 * j + 1] - yi + L * sh[3 * e + 1];
-        const double dz = x[3 * j + 2] - zpos + L * sh[3 * e + 2];
-        const double r2 = dx * dx + dy * dy + dz * dz;
+        double d[3];
+        const double r2 = pair_separation(x, i, j, sh + 3 * e, L, d);
+        const double dx = d[0], dy = d[1], dz = d[2];
         const double rj = rad[j];
         const double rsum = ri + rj;
         const double rs2 = rsum * rsum;
         zi += r2 < eta2 * rs2;
         const double r = std::sqrt(r2);
-        const double gap = c_f * rsum - r;
-        const double ov = 0.5 * (gap + std::abs(gap));  // max(0, gap) without a branch, exact
+        const double ov = positive_part(c_f * rsum - r);
         const double inv_r = 1 / r;
         double fmag = attraction - ov;  // along d: positive attracts
         {
