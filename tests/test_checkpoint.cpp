@@ -31,6 +31,12 @@ SimulationParams params() {
   return p;
 }
 
+// The out-of-range counters, the total first (the checkpoint carries both).
+std::array<long, 6> classes(const Summary& s) {
+  const OutOfRangeClasses& c = s.out_of_range_classes;
+  return {c.total(), c.held, c.below_sc, c.below_bcc, c.above, c.other};
+}
+
 void expect_same_state(const Simulation& a, const Simulation& b) {
   const Configuration ca = a.configuration(), cb = b.configuration();
   ASSERT_EQ(ca.size(), cb.size());
@@ -67,9 +73,12 @@ void check_bitwise_continuation(const SimulationParams& p, const std::string& pa
   for (int k = 0; k < checkpoint_step; ++k) first.step();
   first.save_checkpoint(path);
   Simulation resumed = Simulation::restore(path, p);
+  EXPECT_EQ(classes(resumed.summary()), classes(first.summary()));  // restored as saved
   resumed.run({});
   expect_same_state(straight, resumed);
   EXPECT_EQ(straight.summary().cg_iterations_total, resumed.summary().cg_iterations_total);
+  EXPECT_EQ(classes(straight.summary()), classes(resumed.summary()));
+  EXPECT_EQ(straight.summary().out_of_range_fraction, resumed.summary().out_of_range_fraction);
   EXPECT_EQ(straight.summary().factorizations, resumed.summary().factorizations);
   // The interrupted object itself continues identically too (saving has no side effects).
   first.run({});
@@ -121,6 +130,12 @@ TEST(Checkpoint, CorruptTruncatedAndMismatchedAreRefused) {
   SimulationParams other = params();
   other.material.surface_energy_J_m2 *= 2;
   expect_refused(bytes, other, "different parameters");
+  // A checkpoint of version 2 (before the out-of-range classes), its checksum intact: refused by
+  // its version (a campaign then starts the run over), not read with counters it lacks.
+  std::string v2 = bytes.substr(0, bytes.size() - 32);
+  const std::uint32_t two = 2;
+  std::memcpy(&v2[sizeof(std::uint64_t)], &two, sizeof two);
+  expect_refused(v2 + sha256_bytes(v2), params(), "checkpoint version 2, this build reads");
   EXPECT_THROW(Simulation::restore(tmp.file("missing.ckpt"), params()), InputError);
   // Other threads and stop criteria are allowed on restore.
   SimulationParams more = params();

@@ -347,6 +347,10 @@ class LawKernelTest : public ::testing::TestWithParam<LawKernel> {
 using VectorLawKernel = LawKernelTest;
 using AnyLawKernel = LawKernelTest;
 std::string param_name(const ::testing::TestParamInfo<LawKernel>& i) { return kernel_name(i.param); }
+// held, below_sc, below_bcc, above, other: in one array, so that a mismatch prints all five.
+std::array<long, 5> class_counts(const OutOfRangeClasses& c) {
+  return {c.held, c.below_sc, c.below_bcc, c.above, c.other};
+}
 
 }  // namespace
 
@@ -356,10 +360,10 @@ void PrintTo(LawKernel k, std::ostream* os) { *os << kernel_name(k); }  // test 
 
 TEST_P(VectorLawKernel, EqualsBaselineToRoundOff) {
   // The AVX2 and AVX-512 kernels are the same law in 4 and 8 lanes (FMA, lane-wise sums): every output within
-  // 1e-13 relative of the baseline kernel, the out-of-range count exact, NaN geometry NaN. The
-  // contacts sweep s over every piece of the tables: held (s < 1.5), linear below, the sc
-  // closed- and open-pore branches and their jump, the splines, linear above; 8k + 3 of them so
-  // the scalar remainder runs too; both size mappings and both tangential laws.
+  // 1e-13 relative of the baseline kernel, the out-of-range count and its classes exact, NaN
+  // geometry NaN. The contacts sweep s over every piece of the tables: held (s < 1.5), linear
+  // below, the sc closed- and open-pore branches and their jump, the splines, linear above; 8k + 3
+  // of them so the scalar remainder runs too; both size mappings and both tangential laws.
   const LawKernel kernel = GetParam();
   const test::LawSweep sweep = test::law_sweep();  // contact 5: NaN geometry, NaN in both
   const std::vector<double>& radius = sweep.radius;
@@ -378,6 +382,9 @@ TEST_P(VectorLawKernel, EqualsBaselineToRoundOff) {
       b.assemble_law(contacts, radius, z, law, 1e-9, 1);
       EXPECT_EQ(a.out_of_range, b.out_of_range);
       EXPECT_GT(a.out_of_range, 100);  // the sweep does leave the trusted range
+      EXPECT_EQ(class_counts(a.out_of_range_classes), class_counts(b.out_of_range_classes));
+      EXPECT_EQ(a.out_of_range_classes.total(), a.out_of_range);
+      for (long n : class_counts(a.out_of_range_classes)) EXPECT_GT(n, 0);  // every class, NaN among "other"
       auto near = [](double x, double y, const char* what, std::size_t k) {
         if (std::isnan(x) || std::isnan(y)) {
           EXPECT_TRUE(std::isnan(x) && std::isnan(y)) << what << " contact " << k;
@@ -433,6 +440,78 @@ TEST_P(AnyLawKernel, LeverArmsAreClampedToTheCentreDistance) {
   EXPECT_EQ(sys.rows()[1].aj, 0);   // the same pair, named the other way round
   EXPECT_NEAR(sys.rows()[2].ai, 70e-9, 1e-21);  // equal spheres: half the distance
 }
+TEST_P(AnyLawKernel, OutOfRangeEvaluationsAreClassified) {
+  // Hand-placed contacts, one s per case between the tables' own bounds: each out-of-range one
+  // in the first class it fits (held, below sc, below bcc, above, other), each case alone (9
+  // copies: vector lanes and the remainder) and all of them together.
+  const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, shipped_equilibrium_surfaces(), 1500, 7);
+  const SurfaceViews& v = law.views;
+  const double hold = v.sc[0].hold, sc_lo = v.sc[0].lo, closed_hi = v.sc[0].hi, jump = v.s_jump;
+  const double open_lo = v.sc[1].lo, sc_hi = v.sc[1].hi, bcc_lo = v.bcc.lo, bcc_hi = v.bcc.hi;
+  ASSERT_EQ(hold, v.bcc.hold);
+  // psi60: 1.5 < 1.66 < 1.71 < 1.715 < 1.74 < 1.82 < 2.04 < 2.06, which the cases rely on.
+  ASSERT_TRUE(hold < sc_lo && sc_lo < closed_hi && closed_hi < jump && jump < open_lo && open_lo < bcc_lo &&
+              bcc_lo < sc_hi && sc_hi < bcc_hi);
+  enum Class { held, below_sc, below_bcc, above, other, none };  // none: in range
+  struct Case {
+    int pair;  // 0: Z = 6 (sc only), 1: Z = 8 (bcc only), 2: Z = 7 (both, w = 1/2)
+    double s;
+    Class expected;
+  };
+  const double nan = std::nan("");
+  const std::vector<Case> cases = {
+      {0, hold - 0.2, held},
+      {0, 0.5 * (hold + sc_lo), below_sc},
+      {0, 0.5 * (sc_lo + closed_hi), none},
+      {0, 0.5 * (closed_hi + jump), other},  // sc's gap, closed branch side
+      {0, 0.5 * (jump + open_lo), other},    // and open branch side
+      {0, 0.5 * (open_lo + sc_hi), none},
+      {0, 0.5 * (sc_hi + bcc_hi), above},
+      {1, hold - 0.2, held},
+      {1, 0.5 * (hold + sc_lo), below_bcc},  // below sc too, but sc has no weight
+      {1, 0.5 * (open_lo + bcc_lo), below_bcc},
+      {1, 0.5 * (bcc_lo + sc_hi), none},
+      {1, 0.5 * (sc_hi + bcc_hi), none},  // above sc, which has no weight
+      {1, bcc_hi + 0.05, above},
+      {2, hold - 0.2, held},
+      {2, 0.5 * (hold + sc_lo), below_sc},  // below bcc too: below_sc comes first
+      {2, 0.5 * (sc_lo + closed_hi), below_bcc},
+      {2, 0.5 * (closed_hi + open_lo), below_bcc},  // in sc's gap, below bcc: below_bcc first
+      {2, 0.5 * (bcc_lo + sc_hi), none},
+      {2, 0.5 * (sc_hi + bcc_hi), above},  // sc above, bcc in range
+      {2, bcc_hi + 0.05, above},
+      {2, nan, other},
+  };
+  const double R = 75e-9;
+  const std::vector<double> radius(6, R);
+  const std::vector<int> z = {6, 6, 8, 8, 7, 7};  // pair_mean: Z of pairs (0, 1), (2, 3), (4, 5)
+  auto contact = [&](const Case& c) {
+    const double rij = c.s * R;  // overlap mapping, equal spheres: s = r_ij / R
+    return ContactGeometry{2 * c.pair, 2 * c.pair + 1, Vec3(rij, 0, 0), rij};
+  };
+  auto counts = [&](const std::vector<ContactGeometry>& contacts) {
+    QuasiStaticSystem sys;
+    sys.law_kernel = GetParam();
+    sys.assemble_law(contacts, radius, z, law, 1e-9, 1);
+    EXPECT_EQ(sys.out_of_range_classes.total(), sys.out_of_range);
+    return class_counts(sys.out_of_range_classes);
+  };
+  std::array<long, 5> all_expected{};
+  std::vector<ContactGeometry> all;
+  for (std::size_t k = 0; k < cases.size(); ++k) {
+    const Case& c = cases[k];
+    const ContactGeometry g = contact(c);
+    // The case's premise: in range or not as the law itself flags it.
+    EXPECT_EQ(law.evaluate(R, R, g.rij, z[g.i], z[g.j]).out_of_range, c.expected != none) << "case " << k;
+    std::array<long, 5> expected{};
+    if (c.expected != none) expected[c.expected] = 9;
+    EXPECT_EQ(counts(std::vector<ContactGeometry>(9, g)), expected) << "case " << k << ", s = " << c.s;
+    for (int r = 0; r < 3; ++r) all.push_back(g);
+    if (c.expected != none) all_expected[c.expected] += 3;
+  }
+  EXPECT_EQ(counts(all), all_expected);
+}
+
 INSTANTIATE_TEST_SUITE_P(LawPass, AnyLawKernel,
                          ::testing::Values(LawKernel::baseline, LawKernel::avx2, LawKernel::avx512), param_name);
 

@@ -25,6 +25,7 @@ template <class T>
 struct Sums {
   T eta, box_diag, box_rhs;
   long out_of_range;
+  OutOfRangeClasses classes;
 };
 
 template <class K, class Views, class T>
@@ -40,6 +41,9 @@ template <class K, class Views, class T>
   K::store(in, out, c, {g.dx * inv, g.dy * inv, g.dz * inv, ai, g.rij - ai, law.eta_n, law.eta_t},
            law.sintering_force, law.neck_ratio);
   sum.out_of_range += mask_count(law.out_of_range);
+  const auto cls = classify_out_of_range(views, law.s, g.w, law.out_of_range);
+  sum.classes += {mask_count(cls.held), mask_count(cls.below_sc), mask_count(cls.below_bcc), mask_count(cls.above),
+                  mask_count(cls.other)};
   sum.eta = sum.eta + law.eta_n;
   sum.box_diag = mul_add(law.eta_n * g.rij, g.rij, sum.box_diag);  // box row: sum_c len (eta_n len) and sum_c F_a len
   sum.box_rhs = mul_add(law.sintering_force, g.rij, sum.box_rhs);
@@ -73,15 +77,15 @@ template <class K>
   const LawPassOut out = out_arg;
   const auto views = K::views(in.law->views);
   const LawConstants<T> k = K::constants(in.law->constants());
-  Sums<T> sum{T(0.0), T(0.0), T(0.0), 0};
+  Sums<T> sum{T(0.0), T(0.0), T(0.0), 0, {}};
   long c = c0;
   for (; c + K::width <= c1; c += K::width) contact_pass<K>(in, out, c, views, k, sum);
   if constexpr (K::width == 1) {
-    return {sum.out_of_range, sum.eta, sum.box_diag, sum.box_rhs};
+    return {sum.out_of_range, sum.classes, sum.eta, sum.box_diag, sum.box_rhs};
   } else {
     const LawSums rest = pass<Scalar>(in, out, c, c1);
-    return {sum.out_of_range + rest.out_of_range, hsum(sum.eta) + rest.eta, hsum(sum.box_diag) + rest.box_diag,
-            hsum(sum.box_rhs) + rest.box_rhs};
+    return {sum.out_of_range + rest.out_of_range, sum.classes += rest.out_of_range_classes,
+            hsum(sum.eta) + rest.eta, hsum(sum.box_diag) + rest.box_diag, hsum(sum.box_rhs) + rest.box_rhs};
   }
 }
 

@@ -9,6 +9,7 @@ namespace sinter::detail {
 
 struct LawSums {
   long out_of_range = 0;
+  OutOfRangeClasses out_of_range_classes;  // of out_of_range
   double eta = 0, box_diag = 0, box_rhs = 0;  // sum eta_n, sum eta_n len^2, sum F_a len
 };
 

@@ -119,6 +119,7 @@ void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contact
     zw_[k] = {zc, z_blend_weight(zc)};
   }
   std::vector<long> oor(nthreads, 0);
+  std::vector<OutOfRangeClasses> oor_classes(nthreads);
   std::vector<double> eta_sum(nthreads, 0), box_diag(nthreads, 0), box_rhs(nthreads, 0);
   // Independent per contact; per-thread sums over fixed chunks, added in thread order.
 #pragma omp parallel num_threads(nthreads)
@@ -129,15 +130,18 @@ void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contact
         detail::law_pass({contacts.data(), radius.data(), z.data(), zw_.data(), &law_in},
                          {rows_.data(), fa_.data(), neck_.data()}, c0, c1, law_kernel);
     oor[tid] = sums.out_of_range;
+    oor_classes[tid] = sums.out_of_range_classes;
     eta_sum[tid] = sums.eta;
     box_diag[tid] = sums.box_diag;
     box_rhs[tid] = sums.box_rhs;
   }
   out_of_range = 0;
+  out_of_range_classes = {};
   double es = 0;
   box_diag_ = box_rhs_ = 0;
   for (int t = 0; t < nthreads; ++t)
-    out_of_range += oor[t], es += eta_sum[t], box_diag_ += box_diag[t], box_rhs_ += box_rhs[t];
+    out_of_range += oor[t], out_of_range_classes += oor_classes[t], es += eta_sum[t], box_diag_ += box_diag[t],
+    box_rhs_ += box_rhs[t];
   mean_eta_n = nc ? es / nc : 0;
   drag = drag_rel * mean_eta_n;
 }

@@ -167,6 +167,7 @@ Summary Simulation::summary() const {
   s.stop_reason = m.stop_reason;
   s.law_evaluations = m.law_evaluations;
   s.out_of_range_fraction = m.law_evaluations ? double(m.out_of_range_evaluations) / m.law_evaluations : 0;
+  s.out_of_range_classes = m.out_of_range_classes;
   s.cg_iterations_total = m.cg_iterations_total;
   s.neighbor_rebuilds = m.list.builds();
   s.solves = m.solves;

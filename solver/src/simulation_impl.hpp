@@ -22,7 +22,7 @@
 namespace sinter {
 
 constexpr std::uint64_t kCheckpointMagic = 0x54504b4352544e53ull;  // "SNTRCKPT"
-constexpr std::uint32_t kCheckpointVersion = 2;  // 2: error control and solver counters
+constexpr std::uint32_t kCheckpointVersion = 3;  // 2: error control and solver counters; 3: out-of-range classes
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Fingerprint of the parameters a checkpoint must be continued with (simulation.cpp).
@@ -79,6 +79,7 @@ struct Simulation::Impl {
   // Counters and outputs.
   long formed_since_sample = 0, lost_since_sample = 0;
   long law_evaluations = 0, out_of_range_evaluations = 0, cg_iterations_total = 0;
+  OutOfRangeClasses out_of_range_classes;  // of out_of_range_evaluations
   std::vector<Sample> samples;
   std::array<double, 4> t_cross{kNaN, kNaN, kNaN, kNaN};
   double wall_before = 0;  // wall time of earlier (restored) segments
@@ -179,6 +180,7 @@ struct Simulation::Impl {
     const double mean_z = n ? 2.0 * contacts.size() / n : 0;
     law_evaluations += static_cast<long>(contacts.size());
     out_of_range_evaluations += sys.out_of_range;
+    out_of_range_classes += sys.out_of_range_classes;
     if (contacts.empty()) return fail(Failure::singular, "no contacts in the packing: nothing can sinter");
     // Without tangential viscosity (eta_t = mu x ... for both tangential laws) the contacts are
     // central dashpots: Z N / 2 constraints on 3 N translations leave a mechanism below Z = 6,
@@ -479,6 +481,7 @@ struct Simulation::Impl {
     w.put(lost_since_sample);
     w.put(law_evaluations);
     w.put(out_of_range_evaluations);
+    w.put(out_of_range_classes);
     w.put(cg_iterations_total);
     w.put_vector(samples);
     w.put(t_cross);
@@ -541,6 +544,7 @@ struct Simulation::Impl {
     lost_since_sample = rd.get<long>();
     law_evaluations = rd.get<long>();
     out_of_range_evaluations = rd.get<long>();
+    out_of_range_classes = rd.get<OutOfRangeClasses>();
     cg_iterations_total = rd.get<long>();
     samples = rd.get_vector<Sample>();
     t_cross = rd.get<std::array<double, 4>>();
@@ -566,7 +570,8 @@ struct Simulation::Impl {
                       })))
       throw InputError(path + ": inconsistent checkpoint contents (preconditioner state)");
     if (!rd.at_end() || n < 0 || x.size() != std::size_t(n) || r.size() != std::size_t(n) ||
-        id.size() != std::size_t(n) || q.size() != 6 * n + 1)
+        id.size() != std::size_t(n) || q.size() != 6 * n + 1 ||
+        out_of_range_classes.total() != out_of_range_evaluations)
       throw InputError(path + ": inconsistent checkpoint contents");
     wall_start = std::chrono::steady_clock::now();
   }

@@ -57,6 +57,47 @@ template <class Views, class T>
                                              eta_n, eta_t, out_of_range};
 }
 
+// The out-of-range evaluations by where s lies (issue 17), each in the first class it fits.
+// Bounds are a table's: sc's lowest trusted s is its closed branch's lo, its highest its open
+// branch's hi, so s in the gap between the two branches is `other`.
+struct OutOfRangeClasses {
+  long held = 0;       // s below the hold point of a table with nonzero weight (no neck left)
+  long below_sc = 0;   // sc weighted (w != 1), s below sc's lowest trusted s
+  long below_bcc = 0;  // bcc weighted (w != 0), s below bcc's lowest trusted s
+  long above = 0;      // s above the highest trusted s of a table with nonzero weight
+  long other = 0;      // the rest: sc's pinch-off gap, NaN s
+  long total() const { return held + below_sc + below_bcc + above + other; }
+  OutOfRangeClasses& operator+=(const OutOfRangeClasses& o) {
+    held += o.held, below_sc += o.below_sc, below_bcc += o.below_bcc, above += o.above, other += o.other;
+    return *this;
+  }
+};
+
+template <class Mask>
+struct OutOfRangeMasks {
+  Mask held, below_sc, below_bcc, above, other;
+};
+
+// The classes of OutOfRangeClasses as masks, disjoint and together `out_of_range` (law_terms's),
+// in the number type T of law_terms (the law pass counts them).
+template <class Views, class T, class Mask>
+[[gnu::always_inline]] inline OutOfRangeMasks<Mask> classify_out_of_range(const Views& views, T s, T w,
+                                                                          Mask out_of_range) {
+  const auto sc = w != T(1.0), bcc = w != T(0.0);
+  const Mask held_if = mask_or(mask_and(sc, views.sc[0].hold > s), mask_and(bcc, views.bcc.hold > s));
+  const Mask held = mask_and(held_if, out_of_range);
+  Mask rest = and_not(held_if, out_of_range);
+  const Mask below_sc_if = mask_and(sc, views.sc[0].lo > s);
+  const Mask below_sc = mask_and(below_sc_if, rest);
+  rest = and_not(below_sc_if, rest);
+  const Mask below_bcc_if = mask_and(bcc, views.bcc.lo > s);
+  const Mask below_bcc = mask_and(below_bcc_if, rest);
+  rest = and_not(below_bcc_if, rest);
+  const Mask above_if = mask_or(mask_and(sc, s > views.sc[1].hi), mask_and(bcc, s > views.bcc.hi));
+  const Mask above = mask_and(above_if, rest);
+  return {held, below_sc, below_bcc, above, and_not(above_if, rest)};
+}
+
 struct ContactLaw {
   const EquilibriumSurfaces* tables = nullptr;
   SurfaceViews views;  // of *tables, flat

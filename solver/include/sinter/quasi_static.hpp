@@ -64,6 +64,7 @@ class QuasiStaticSystem {
   void particle_forces(const double* q, std::vector<Vec3>& force, std::vector<Vec3>& torque) const;
 
   long out_of_range = 0;       // law evaluations outside the trusted table range (this assembly)
+  OutOfRangeClasses out_of_range_classes;  // the same by where s lies; total() == out_of_range
   double mean_eta_n = 0, drag = 0, drag_box = 0;
   int singular_particle = -1;  // first particle whose preconditioner block is not invertible
   // incomplete_cholesky: rows whose modified pivot was not positive definite and kept K's own

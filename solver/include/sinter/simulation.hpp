@@ -44,6 +44,7 @@ struct Summary {
   std::string stop_reason;          // "density", "time", "steps", "failure"
   double out_of_range_fraction = 0;
   long law_evaluations = 0;
+  OutOfRangeClasses out_of_range_classes;  // the run's out-of-range evaluations by class
   long cg_iterations_total = 0;
   long neighbor_rebuilds = 0;
   long solves = 0;           // quasi-static linear solves (two per accepted Heun step, one per rejected)
