@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -13,6 +14,7 @@
 #include "sinter/campaign/provenance.hpp"
 #include "sinter/campaign/store.hpp"
 #include "sinter/campaign/study.hpp"
+#include "sinter/campaign/worker.hpp"
 #include "sinter/sample_fields.hpp"
 #include "test_campaign_util.hpp"
 
@@ -399,6 +401,7 @@ TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
   sum.final_density = 0.8;
   sum.final_mean_z = 9;
   sum.stop_reason = "density";
+  sum.out_of_range_classes = {1, 2, 3, 4, 5};
   ProvenanceInfo prov = engine_provenance(2, 1);
   prov.seed = 7;
   ok.wall_s = 1.5;
@@ -408,6 +411,8 @@ TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
   auto& db = s.db();
   EXPECT_EQ(scalar(db, "SELECT count(*) FROM curves WHERE run_id='" + r->id + "'"), 5);
   EXPECT_EQ(scalar(db, "SELECT count(*) FROM summaries WHERE time_to_080_s IS NULL AND time_to_070_s = 120"), 1);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM summaries WHERE oor_held = 1 AND oor_below_sc = 2 AND "
+                       "oor_below_bcc = 3 AND oor_above = 4 AND oor_other = 5"), 1);
   EXPECT_EQ(scalar(db, "SELECT count(*) FROM runs WHERE status='done'"), 1);
   EXPECT_EQ(scalar(db, "SELECT seed FROM provenance"), 7);
   EXPECT_EQ(scalar(db, "SELECT peak_rss_kb FROM provenance"), 1234);
@@ -419,6 +424,20 @@ TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
   auto problems = s.verify();
   ASSERT_EQ(problems.size(), 1u);
   EXPECT_NE(problems[0].find("no curve"), std::string::npos);
+}
+
+// A child's summary reaches the engine as JSON: the out-of-range classes each under its own key;
+// a result without them (a child of an older build) is refused, not read as zeros.
+TEST(RunResult, SummaryJsonCarriesTheOutOfRangeClasses) {
+  Summary sum;
+  sum.out_of_range_classes = {1, 2, 3, 4, 5};
+  const nlohmann::json j = nlohmann::json::parse(to_json(sum).dump());
+  const OutOfRangeClasses c = summary_from_json(j).out_of_range_classes;
+  EXPECT_EQ((std::array<long, 5>{c.held, c.below_sc, c.below_bcc, c.above, c.other}),
+            (std::array<long, 5>{1, 2, 3, 4, 5}));
+  nlohmann::json old = j;
+  old.erase("oor_other");
+  EXPECT_THROW(summary_from_json(old), nlohmann::json::exception);
 }
 
 // Every field of the list (sinter/sample_fields.hpp) goes into the store and comes back out of
@@ -463,24 +482,30 @@ TEST(Store, CurvesGiveBackEveryFieldOfASample) {
   });
 }
 
-// A store of schema version 3 (before background_drag_N_s_m had a column): read-only it shows
-// the column as NULL and changes nothing; `campaign run` (read-write) migrates it to the current
-// version, its samples kept; a merge refuses it as a shard until then.
+// A store of schema version 3 (before background_drag_N_s_m had a column, and the summaries'
+// oor_* columns of version 5): read-only it shows the columns as NULL and changes nothing;
+// `campaign run` (read-write) migrates it to the current version, its samples and summaries kept
+// (NULL in the new columns), and a run finished afterwards has values there; a merge refuses it
+// as a shard until then.
 TEST(Store, VersionThreeStoreIsReadableAndMigrates) {
   TempDir t("store");
   const std::string path = t.file("v3.db");
+  const Owner me = current_owner();
+  std::optional<ClaimedTask> second;
   {
     Store s(Db::open(path, OpenMode::read_write));
-    s.register_study(tiny_study("alpha", {"Z0"}, 1));
-    const Owner me = current_owner();
+    s.register_study(tiny_study("alpha", {"Z0"}, 2));
     auto r = packing_done_then_claim_run(s, "alpha", me);
     AttemptOutcome ok;
     ok.status = "done";
     Summary sum;
+    sum.out_of_range_classes = {1, 2, 3, 4, 5};  // dropped with the columns below
     std::vector<Sample> samples(2);
     samples[1].density = 0.7;
     ASSERT_TRUE(s.finish_attempt(*r, me, ok, &samples, &sum, nullptr));
-    // Back to version 3 as it was: the column dropped, the view of migration 1.
+    second = s.claim_next("alpha", me);
+    ASSERT_TRUE(second);
+    // Back to version 3 as it was: the columns dropped, the views of migrations 1 and 2.
     s.db().exec(R"sql(
 DROP VIEW curves;
 ALTER TABLE sample DROP COLUMN background_drag_N_s_m;
@@ -490,13 +515,29 @@ CREATE VIEW curves AS
          solver_iterations, solver_residual, inertia_ratio, out_of_range_fraction, wall_s,
          z_histogram
   FROM sample;
+DROP VIEW summaries;
+ALTER TABLE run_summary DROP COLUMN oor_held;
+ALTER TABLE run_summary DROP COLUMN oor_below_sc;
+ALTER TABLE run_summary DROP COLUMN oor_below_bcc;
+ALTER TABLE run_summary DROP COLUMN oor_above;
+ALTER TABLE run_summary DROP COLUMN oor_other;
+CREATE VIEW summaries AS
+  SELECT s.run_id, t.status, s.time_to_070_s, s.time_to_075_s, s.time_to_080_s, s.time_to_085_s,
+         s.final_density, s.final_mean_z, s.final_time_s, s.steps, s.failure_class,
+         s.failure_message, s.stop_reason, s.out_of_range_fraction, s.law_evaluations,
+         s.cg_iterations_total, s.neighbor_rebuilds, s.solves, s.rejected_steps, s.factorizations
+  FROM run_summary s JOIN task t ON t.id = s.run_id;
 PRAGMA user_version=3;
 )sql");
   }
+  const std::string oor_null = "SELECT count(*) FROM summaries WHERE oor_held IS NULL AND oor_below_sc IS NULL AND "
+                               "oor_below_bcc IS NULL AND oor_above IS NULL AND oor_other IS NULL";
   {
     Db ro = Db::open(path, OpenMode::read_only);
     EXPECT_EQ(scalar(ro, "SELECT count(*) FROM curves WHERE background_drag_N_s_m IS NULL"), 2);
     EXPECT_EQ(scalar(ro, "SELECT count(*) FROM curves WHERE density = 0.7"), 1);
+    EXPECT_EQ(scalar(ro, oor_null), 1);
+    EXPECT_EQ(scalar(ro, "SELECT count(*) FROM summaries WHERE status = 'done'"), 1);
     EXPECT_EQ(scalar(ro, "PRAGMA user_version"), 3);
     Db main_db = Db::open(t.file("main.db"), OpenMode::read_write);
     Store into(std::move(main_db));
@@ -507,11 +548,22 @@ PRAGMA user_version=3;
       EXPECT_NE(std::string(e.what()).find("schema version 3"), std::string::npos) << e.what();
     }
   }
-  Db rw = Db::open(path, OpenMode::read_write);
-  EXPECT_EQ(scalar(rw, "PRAGMA user_version"), kSchemaVersion);
-  EXPECT_EQ(scalar(rw, "SELECT count(*) FROM sample WHERE background_drag_N_s_m IS NULL"), 2);
-  EXPECT_EQ(scalar(rw, "SELECT count(*) FROM curves WHERE density = 0.7"), 1);
-  EXPECT_EQ(scalar(rw, "SELECT count(*) FROM pragma_table_info('curves')"), kSampleFieldCount + 2);
+  Store rw(Db::open(path, OpenMode::read_write));
+  EXPECT_EQ(scalar(rw.db(), "PRAGMA user_version"), kSchemaVersion);
+  EXPECT_EQ(scalar(rw.db(), "SELECT count(*) FROM sample WHERE background_drag_N_s_m IS NULL"), 2);
+  EXPECT_EQ(scalar(rw.db(), "SELECT count(*) FROM curves WHERE density = 0.7"), 1);
+  EXPECT_EQ(scalar(rw.db(), "SELECT count(*) FROM pragma_table_info('curves')"), kSampleFieldCount + 2);
+  EXPECT_EQ(scalar(rw.db(), oor_null), 1);
+  AttemptOutcome ok;
+  ok.status = "done";
+  Summary sum;
+  sum.out_of_range_classes = {6, 7, 8, 9, 10};
+  const std::vector<Sample> samples(1);
+  ASSERT_TRUE(rw.finish_attempt(*second, me, ok, &samples, &sum, nullptr));
+  EXPECT_EQ(scalar(rw.db(), oor_null), 1);  // the old run's
+  EXPECT_EQ(scalar(rw.db(), "SELECT oor_held + 10 * oor_below_sc + 100 * oor_below_bcc + 1000 * oor_above + "
+                            "10000 * oor_other FROM summaries WHERE run_id = '" + second->id + "'"),
+            6 + 70 + 800 + 9000 + 100000);
 }
 
 TEST(Store, RetryableFailureRequeuesAndNonRetryableFailsTheRunsOfAPacking) {

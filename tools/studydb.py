@@ -44,14 +44,20 @@ def load_study(doc, study, extra_args=()):
     return a, con, runs
 
 
+OOR_CLASSES = ["oor_held", "oor_below_sc", "oor_below_bcc", "oor_above", "oor_other"]
+
+
 def study_runs(con, study):
-    """The runs of a study with their summary and provenance (None where the run has none)."""
+    """The runs of a study with their summary and provenance (None where the run has none; the
+    out-of-range classes None in a store older than schema version 5, docs/store.md)."""
+    have = {r[1] for r in con.execute("PRAGMA table_info(summaries)")}
+    oor = ", ".join(f"s.{c}" if c in have else f"NULL AS {c}" for c in OOR_CLASSES)
     rows = con.execute(
-        """SELECT r.run_id, r.ordinal, r.status, r.failure_class AS run_failure_class,
+        f"""SELECT r.run_id, r.ordinal, r.status, r.failure_class AS run_failure_class,
                   r.failure_message AS run_failure_message, r.params, r.axes, r.wall_s AS run_wall_s,
                   s.status AS summary_status, s.time_to_070_s, s.time_to_080_s, s.final_density, s.final_time_s,
                   s.steps, s.failure_class, s.failure_message, s.stop_reason,
-                  s.law_evaluations, s.cg_iterations_total, s.solves, s.rejected_steps,
+                  s.law_evaluations, s.cg_iterations_total, s.solves, s.rejected_steps, {oor},
                   p.wall_s, p.user_s, p.sys_s
              FROM runs r LEFT JOIN summaries s USING (run_id) LEFT JOIN provenance p USING (run_id)
             WHERE r.study = ? ORDER BY r.ordinal""", (study,)).fetchall()

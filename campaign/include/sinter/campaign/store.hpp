@@ -124,9 +124,10 @@ class Db {
   std::string path_;
 };
 
-inline constexpr int kSchemaVersion = 4;
-// Read-only opening accepts stores from this version on (later ones only added sample columns,
-// which the `curves` view then shows as NULL); older ones must be migrated by `campaign run`.
+inline constexpr int kSchemaVersion = 5;
+// Read-only opening accepts stores from this version on (later ones only added sample and
+// summary columns, which the `curves` and `summaries` views then show as NULL); older ones must
+// be migrated by `campaign run`.
 inline constexpr int kOldestReadableSchemaVersion = 3;
 inline constexpr std::int32_t kApplicationId = 0x53494e54;  // "SINT"
 
