@@ -66,6 +66,9 @@ TEST_F(CliSimulate, WritesSampledObservables) {
   }
   EXPECT_GE(rows, 5);
   EXPECT_GE(last_density, 0.6);  // stopped at the requested density
+  // The run report names the out-of-range classes (issue 17) after the totals.
+  EXPECT_NE(r.err.find("out-of-table fraction "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("out-of-table by class (fractions of all law evaluations): held "), std::string::npos) << r.err;
 }
 
 TEST_F(CliSimulate, BadInputIsNamedAndWritesNothing) {
