@@ -62,9 +62,9 @@ void run_simulate(const SimulateOptions& o) {
                sum.rejected_steps, sum.factorizations);
   const OutOfRangeClasses& oor = sum.out_of_range_classes;
   const double per = sum.law_evaluations ? 1.0 / sum.law_evaluations : 0;
-  std::fprintf(stderr, "out-of-table by class (fractions of all law evaluations): held %.3g, below sc %.3g, "
-                       "below bcc %.3g, above %.3g, other %.3g\n",
-               oor.held * per, oor.below_sc * per, oor.below_bcc * per, oor.above * per, oor.other * per);
+  std::fprintf(stderr, "out-of-table by class (fractions of all law evaluations): held %.3g, no lattice %.3g, "
+                       "below sc %.3g, below bcc %.3g, above %.3g, other %.3g\n",
+               oor.held * per, oor.no_lattice * per, oor.below_sc * per, oor.below_bcc * per, oor.above * per, oor.other * per);
   if (sum.failure != Failure::none)
     throw std::runtime_error("run failed (" + to_string(sum.failure) + "): " + sum.failure_message);
 }

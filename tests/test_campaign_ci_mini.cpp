@@ -39,8 +39,8 @@ TEST(CiMiniCampaign, RunsEndToEnd) {
   EXPECT_EQ(scalar(store.db(), "SELECT count(DISTINCT run_id) FROM curves WHERE seq = 0 AND t_s = 0"), runs);
   EXPECT_EQ(scalar(store.db(), "SELECT count(*) FROM summaries WHERE stop_reason IN "
                                "('density','time','steps') AND failure_class IS NULL"), runs);
-  // The out-of-range classes came through the child's JSON: each run's five add up to its total.
-  EXPECT_EQ(scalar(store.db(), "SELECT count(*) FROM summaries WHERE oor_held + oor_below_sc + oor_below_bcc + "
+  // The out-of-range classes came through the child's JSON: each run's six add up to its total.
+  EXPECT_EQ(scalar(store.db(), "SELECT count(*) FROM summaries WHERE oor_held + oor_no_lattice + oor_below_sc + oor_below_bcc + "
                                "oor_above + oor_other = round(out_of_range_fraction * law_evaluations)"), runs);
   EXPECT_GT(scalar(store.db(), "SELECT sum(oor_below_bcc) FROM summaries"), 0);
   EXPECT_EQ(scalar(store.db(), "SELECT count(*) FROM provenance WHERE git_describe IS NOT NULL "

@@ -32,9 +32,9 @@ SimulationParams params() {
 }
 
 // The out-of-range counters, the total first (the checkpoint carries both).
-std::array<long, 6> classes(const Summary& s) {
+std::array<long, 7> classes(const Summary& s) {
   const OutOfRangeClasses& c = s.out_of_range_classes;
-  return {c.total(), c.held, c.below_sc, c.below_bcc, c.above, c.other};
+  return {c.total(), c.held, c.no_lattice, c.below_sc, c.below_bcc, c.above, c.other};
 }
 
 void expect_same_state(const Simulation& a, const Simulation& b) {

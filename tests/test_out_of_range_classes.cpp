@@ -37,9 +37,9 @@ Summary run_to(double density, ModelVariant variant) {
   return s.summary();
 }
 
-std::array<long, 6> classes(const Summary& s) {
+std::array<long, 7> classes(const Summary& s) {
   const OutOfRangeClasses& c = s.out_of_range_classes;
-  return {c.total(), c.held, c.below_sc, c.below_bcc, c.above, c.other};
+  return {c.total(), c.held, c.no_lattice, c.below_sc, c.below_bcc, c.above, c.other};
 }
 
 }  // namespace
@@ -74,8 +74,8 @@ TEST(OutOfRangeClasses, SurviveACheckpoint) {
   straight.run({});
   Simulation first(packing(), p);
   while (first.summary().final_density < 0.78) ASSERT_TRUE(first.step());
-  const std::array<long, 6> saved = classes(first.summary());
-  for (int k : {0, 1, 2, 3, 5}) EXPECT_GT(saved[k], 0) << "class " << k;
+  const std::array<long, 7> saved = classes(first.summary());
+  for (int k : {0, 1, 2, 3, 4, 6}) EXPECT_GT(saved[k], 0) << "class " << k;
   EXPECT_LT(saved[0], classes(straight.summary())[0]);  // more to come after the checkpoint
   first.save_checkpoint(path);
   Simulation resumed = Simulation::restore(path, p);

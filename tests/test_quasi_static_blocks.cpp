@@ -347,9 +347,9 @@ class LawKernelTest : public ::testing::TestWithParam<LawKernel> {
 using VectorLawKernel = LawKernelTest;
 using AnyLawKernel = LawKernelTest;
 std::string param_name(const ::testing::TestParamInfo<LawKernel>& i) { return kernel_name(i.param); }
-// held, below_sc, below_bcc, above, other: in one array, so that a mismatch prints all five.
-std::array<long, 5> class_counts(const OutOfRangeClasses& c) {
-  return {c.held, c.below_sc, c.below_bcc, c.above, c.other};
+// held, no_lattice, below_sc, below_bcc, above, other: in one array, so that a mismatch prints all six.
+std::array<long, 6> class_counts(const OutOfRangeClasses& c) {
+  return {c.held, c.no_lattice, c.below_sc, c.below_bcc, c.above, c.other};
 }
 
 }  // namespace
@@ -440,19 +440,27 @@ TEST_P(AnyLawKernel, LeverArmsAreClampedToTheCentreDistance) {
   EXPECT_EQ(sys.rows()[1].aj, 0);   // the same pair, named the other way round
   EXPECT_NEAR(sys.rows()[2].ai, 70e-9, 1e-21);  // equal spheres: half the distance
 }
+TEST(OutOfRangeClasses, FullDensityDistancesAreThoseOfTheLattices) {
+  // The cell of one grain holds exactly the grain's volume 4 pi / 3 (R = 1): sc a cube of edge s,
+  // bcc half a cube of edge 2 s / sqrt 3 (two grains per cube, nearest neighbours at s).
+  const double grain = 4 * std::acos(-1.0) / 3;
+  EXPECT_NEAR(std::pow(kScFullDensityS, 3), grain, 1e-14);
+  EXPECT_NEAR(0.5 * std::pow(2 * kBccFullDensityS / std::sqrt(3.0), 3), grain, 1e-14);
+}
 TEST_P(AnyLawKernel, OutOfRangeEvaluationsAreClassified) {
   // Hand-placed contacts, one s per case between the tables' own bounds: each out-of-range one
-  // in the first class it fits (held, below sc, below bcc, above, other), each case alone (9
+  // in the first class it fits (held, no lattice, below sc, below bcc, above, other), each case alone (9
   // copies: vector lanes and the remainder) and all of them together.
   const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, shipped_equilibrium_surfaces(), 1500, 7);
   const SurfaceViews& v = law.views;
   const double hold = v.sc[0].hold, sc_lo = v.sc[0].lo, closed_hi = v.sc[0].hi, jump = v.s_jump;
   const double open_lo = v.sc[1].lo, sc_hi = v.sc[1].hi, bcc_lo = v.bcc.lo, bcc_hi = v.bcc.hi;
+  const double sc_full = kScFullDensityS, bcc_full = kBccFullDensityS;
   ASSERT_EQ(hold, v.bcc.hold);
-  // psi60: 1.5 < 1.66 < 1.71 < 1.715 < 1.74 < 1.82 < 2.04 < 2.06, which the cases rely on.
-  ASSERT_TRUE(hold < sc_lo && sc_lo < closed_hi && closed_hi < jump && jump < open_lo && open_lo < bcc_lo &&
-              bcc_lo < sc_hi && sc_hi < bcc_hi);
-  enum Class { held, below_sc, below_bcc, above, other, none };  // none: in range
+  // psi60: 1.5 < 1.612 < 1.66 < 1.71 < 1.715 < 1.74 < 1.759 < bcc lo < 2.04 < 2.06, which the cases rely on.
+  ASSERT_TRUE(hold < sc_full && sc_full < sc_lo && sc_lo < closed_hi && closed_hi < jump && jump < open_lo &&
+              open_lo < bcc_full && bcc_full < bcc_lo && bcc_lo < sc_hi && sc_hi < bcc_hi);
+  enum Class { held, no_lattice, below_sc, below_bcc, above, other, none };  // none: in range
   struct Case {
     int pair;  // 0: Z = 6 (sc only), 1: Z = 8 (bcc only), 2: Z = 7 (both, w = 1/2)
     double s;
@@ -461,22 +469,26 @@ TEST_P(AnyLawKernel, OutOfRangeEvaluationsAreClassified) {
   const double nan = std::nan("");
   const std::vector<Case> cases = {
       {0, hold - 0.2, held},
-      {0, 0.5 * (hold + sc_lo), below_sc},
+      {0, 0.5 * (hold + sc_full), no_lattice},
+      {0, 0.5 * (sc_full + sc_lo), below_sc},
       {0, 0.5 * (sc_lo + closed_hi), none},
       {0, 0.5 * (closed_hi + jump), other},  // sc's gap, closed branch side
       {0, 0.5 * (jump + open_lo), other},    // and open branch side
       {0, 0.5 * (open_lo + sc_hi), none},
       {0, 0.5 * (sc_hi + bcc_hi), above},
       {1, hold - 0.2, held},
-      {1, 0.5 * (hold + sc_lo), below_bcc},  // below sc too, but sc has no weight
-      {1, 0.5 * (open_lo + bcc_lo), below_bcc},
+      {1, 0.5 * (sc_full + sc_lo), no_lattice},  // below sc's data too, but sc has no weight
+      {1, 0.5 * (open_lo + bcc_full), no_lattice},
+      {1, 0.5 * (bcc_full + bcc_lo), below_bcc},
       {1, 0.5 * (bcc_lo + sc_hi), none},
       {1, 0.5 * (sc_hi + bcc_hi), none},  // above sc, which has no weight
       {1, bcc_hi + 0.05, above},
       {2, hold - 0.2, held},
-      {2, 0.5 * (hold + sc_lo), below_sc},  // below bcc too: below_sc comes first
-      {2, 0.5 * (sc_lo + closed_hi), below_bcc},
-      {2, 0.5 * (closed_hi + open_lo), below_bcc},  // in sc's gap, below bcc: below_bcc first
+      {2, 0.5 * (hold + sc_full), no_lattice},
+      {2, 0.5 * (sc_full + sc_lo), no_lattice},  // below sc's data, but past bcc's full density
+      {2, 0.5 * (sc_lo + closed_hi), no_lattice},
+      {2, 0.5 * (closed_hi + open_lo), no_lattice},  // in sc's gap, past bcc's full density
+      {2, 0.5 * (bcc_full + bcc_lo), below_bcc},
       {2, 0.5 * (bcc_lo + sc_hi), none},
       {2, 0.5 * (sc_hi + bcc_hi), above},  // sc above, bcc in range
       {2, bcc_hi + 0.05, above},
@@ -496,14 +508,14 @@ TEST_P(AnyLawKernel, OutOfRangeEvaluationsAreClassified) {
     EXPECT_EQ(sys.out_of_range_classes.total(), sys.out_of_range);
     return class_counts(sys.out_of_range_classes);
   };
-  std::array<long, 5> all_expected{};
+  std::array<long, 6> all_expected{};
   std::vector<ContactGeometry> all;
   for (std::size_t k = 0; k < cases.size(); ++k) {
     const Case& c = cases[k];
     const ContactGeometry g = contact(c);
     // The case's premise: in range or not as the law itself flags it.
     EXPECT_EQ(law.evaluate(R, R, g.rij, z[g.i], z[g.j]).out_of_range, c.expected != none) << "case " << k;
-    std::array<long, 5> expected{};
+    std::array<long, 6> expected{};
     if (c.expected != none) expected[c.expected] = 9;
     EXPECT_EQ(counts(std::vector<ContactGeometry>(9, g)), expected) << "case " << k << ", s = " << c.s;
     for (int r = 0; r < 3; ++r) all.push_back(g);

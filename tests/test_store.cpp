@@ -401,7 +401,7 @@ TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
   sum.final_density = 0.8;
   sum.final_mean_z = 9;
   sum.stop_reason = "density";
-  sum.out_of_range_classes = {1, 2, 3, 4, 5};
+  sum.out_of_range_classes = {1, 2, 3, 4, 5, 6};
   ProvenanceInfo prov = engine_provenance(2, 1);
   prov.seed = 7;
   ok.wall_s = 1.5;
@@ -411,8 +411,8 @@ TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
   auto& db = s.db();
   EXPECT_EQ(scalar(db, "SELECT count(*) FROM curves WHERE run_id='" + r->id + "'"), 5);
   EXPECT_EQ(scalar(db, "SELECT count(*) FROM summaries WHERE time_to_080_s IS NULL AND time_to_070_s = 120"), 1);
-  EXPECT_EQ(scalar(db, "SELECT count(*) FROM summaries WHERE oor_held = 1 AND oor_below_sc = 2 AND "
-                       "oor_below_bcc = 3 AND oor_above = 4 AND oor_other = 5"), 1);
+  EXPECT_EQ(scalar(db, "SELECT count(*) FROM summaries WHERE oor_held = 1 AND oor_no_lattice = 2 AND "
+                       "oor_below_sc = 3 AND oor_below_bcc = 4 AND oor_above = 5 AND oor_other = 6"), 1);
   EXPECT_EQ(scalar(db, "SELECT count(*) FROM runs WHERE status='done'"), 1);
   EXPECT_EQ(scalar(db, "SELECT seed FROM provenance"), 7);
   EXPECT_EQ(scalar(db, "SELECT peak_rss_kb FROM provenance"), 1234);
@@ -430,11 +430,11 @@ TEST(Store, FinishedRunGoesInWithCurveSummaryAndProvenanceInOneTransaction) {
 // a result without them (a child of an older build) is refused, not read as zeros.
 TEST(RunResult, SummaryJsonCarriesTheOutOfRangeClasses) {
   Summary sum;
-  sum.out_of_range_classes = {1, 2, 3, 4, 5};
+  sum.out_of_range_classes = {1, 2, 3, 4, 5, 6};
   const nlohmann::json j = nlohmann::json::parse(to_json(sum).dump());
   const OutOfRangeClasses c = summary_from_json(j).out_of_range_classes;
-  EXPECT_EQ((std::array<long, 5>{c.held, c.below_sc, c.below_bcc, c.above, c.other}),
-            (std::array<long, 5>{1, 2, 3, 4, 5}));
+  EXPECT_EQ((std::array<long, 6>{c.held, c.no_lattice, c.below_sc, c.below_bcc, c.above, c.other}),
+            (std::array<long, 6>{1, 2, 3, 4, 5, 6}));
   nlohmann::json old = j;
   old.erase("oor_other");
   EXPECT_THROW(summary_from_json(old), nlohmann::json::exception);
@@ -499,7 +499,7 @@ TEST(Store, VersionThreeStoreIsReadableAndMigrates) {
     AttemptOutcome ok;
     ok.status = "done";
     Summary sum;
-    sum.out_of_range_classes = {1, 2, 3, 4, 5};  // dropped with the columns below
+    sum.out_of_range_classes = {1, 2, 3, 4, 5, 6};  // dropped with the columns below
     std::vector<Sample> samples(2);
     samples[1].density = 0.7;
     ASSERT_TRUE(s.finish_attempt(*r, me, ok, &samples, &sum, nullptr));
@@ -517,6 +517,7 @@ CREATE VIEW curves AS
   FROM sample;
 DROP VIEW summaries;
 ALTER TABLE run_summary DROP COLUMN oor_held;
+ALTER TABLE run_summary DROP COLUMN oor_no_lattice;
 ALTER TABLE run_summary DROP COLUMN oor_below_sc;
 ALTER TABLE run_summary DROP COLUMN oor_below_bcc;
 ALTER TABLE run_summary DROP COLUMN oor_above;
@@ -530,7 +531,7 @@ CREATE VIEW summaries AS
 PRAGMA user_version=3;
 )sql");
   }
-  const std::string oor_null = "SELECT count(*) FROM summaries WHERE oor_held IS NULL AND oor_below_sc IS NULL AND "
+  const std::string oor_null = "SELECT count(*) FROM summaries WHERE oor_held IS NULL AND oor_no_lattice IS NULL AND oor_below_sc IS NULL AND "
                                "oor_below_bcc IS NULL AND oor_above IS NULL AND oor_other IS NULL";
   {
     Db ro = Db::open(path, OpenMode::read_only);
@@ -557,13 +558,13 @@ PRAGMA user_version=3;
   AttemptOutcome ok;
   ok.status = "done";
   Summary sum;
-  sum.out_of_range_classes = {6, 7, 8, 9, 10};
+  sum.out_of_range_classes = {6, 7, 8, 9, 10, 11};
   const std::vector<Sample> samples(1);
   ASSERT_TRUE(rw.finish_attempt(*second, me, ok, &samples, &sum, nullptr));
   EXPECT_EQ(scalar(rw.db(), oor_null), 1);  // the old run's
-  EXPECT_EQ(scalar(rw.db(), "SELECT oor_held + 10 * oor_below_sc + 100 * oor_below_bcc + 1000 * oor_above + "
-                            "10000 * oor_other FROM summaries WHERE run_id = '" + second->id + "'"),
-            6 + 70 + 800 + 9000 + 100000);
+  EXPECT_EQ(scalar(rw.db(), "SELECT oor_held + 10 * oor_no_lattice + 100 * oor_below_sc + 1000 * oor_below_bcc + "
+                            "10000 * oor_above + 100000 * oor_other FROM summaries WHERE run_id = '" + second->id + "'"),
+            6 + 70 + 800 + 9000 + 100000 + 1100000);
 }
 
 TEST(Store, RetryableFailureRequeuesAndNonRetryableFailsTheRunsOfAPacking) {

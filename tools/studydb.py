@@ -44,7 +44,7 @@ def load_study(doc, study, extra_args=()):
     return a, con, runs
 
 
-OOR_CLASSES = ["oor_held", "oor_below_sc", "oor_below_bcc", "oor_above", "oor_other"]
+OOR_CLASSES = ["oor_held", "oor_no_lattice", "oor_below_sc", "oor_below_bcc", "oor_above", "oor_other"]
 
 
 def study_runs(con, study):

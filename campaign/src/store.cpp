@@ -183,6 +183,7 @@ ALTER TABLE sample ADD COLUMN background_drag_N_s_m REAL;
       // 5: the out-of-range evaluations by class (issue 17; docs/store.md).
       R"sql(
 ALTER TABLE run_summary ADD COLUMN oor_held INTEGER;
+ALTER TABLE run_summary ADD COLUMN oor_no_lattice INTEGER;
 ALTER TABLE run_summary ADD COLUMN oor_below_sc INTEGER;
 ALTER TABLE run_summary ADD COLUMN oor_below_bcc INTEGER;
 ALTER TABLE run_summary ADD COLUMN oor_above INTEGER;
@@ -193,7 +194,7 @@ CREATE VIEW summaries AS
          s.final_density, s.final_mean_z, s.final_time_s, s.steps, s.failure_class,
          s.failure_message, s.stop_reason, s.out_of_range_fraction, s.law_evaluations,
          s.cg_iterations_total, s.neighbor_rebuilds, s.solves, s.rejected_steps, s.factorizations,
-         s.oor_held, s.oor_below_sc, s.oor_below_bcc, s.oor_above, s.oor_other
+         s.oor_held, s.oor_no_lattice, s.oor_below_sc, s.oor_below_bcc, s.oor_above, s.oor_other
   FROM run_summary s JOIN task t ON t.id = s.run_id;
 )sql",
   };
@@ -446,7 +447,7 @@ Db Db::open(const std::string& path, OpenMode mode) {
     // Since version 3 the migrations only add columns: show them as NULL, read-only.
     if (version < kSchemaVersion) db.exec(curves_view_sql(sample_columns(db), true));
     if (version < 5)  // before the summaries' oor_* columns
-      db.exec("CREATE TEMP VIEW summaries AS SELECT *, NULL AS oor_held, NULL AS oor_below_sc, "
+      db.exec("CREATE TEMP VIEW summaries AS SELECT *, NULL AS oor_held, NULL AS oor_no_lattice, NULL AS oor_below_sc, "
               "NULL AS oor_below_bcc, NULL AS oor_above, NULL AS oor_other FROM main.summaries;");
     db.exec("PRAGMA query_only=1");
     return db;
@@ -937,7 +938,7 @@ bool Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
     if (summary) {
       const auto& m = *summary;
       const OutOfRangeClasses& oor = m.out_of_range_classes;
-      db_.prepare("INSERT OR REPLACE INTO run_summary VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)")
+      db_.prepare("INSERT OR REPLACE INTO run_summary VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)")
           .bind(1, t.id).bind(2, m.time_to_density_s[0]).bind(3, m.time_to_density_s[1])
           .bind(4, m.time_to_density_s[2]).bind(5, m.time_to_density_s[3])
           .bind(6, m.final_density).bind(7, m.final_mean_z).bind(8, m.final_time_s)
@@ -947,8 +948,8 @@ bool Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
           .bind(11, m.failure_message.empty() ? std::optional<std::string>() : m.failure_message)
           .bind(12, m.stop_reason).bind(13, m.out_of_range_fraction).bind(14, m.law_evaluations)
           .bind(15, m.cg_iterations_total).bind(16, m.neighbor_rebuilds).bind(17, m.solves)
-          .bind(18, m.rejected_steps).bind(19, m.factorizations).bind(20, oor.held).bind(21, oor.below_sc)
-          .bind(22, oor.below_bcc).bind(23, oor.above).bind(24, oor.other).run();
+          .bind(18, m.rejected_steps).bind(19, m.factorizations).bind(20, oor.held).bind(21, oor.no_lattice)
+          .bind(22, oor.below_sc).bind(23, oor.below_bcc).bind(24, oor.above).bind(25, oor.other).run();
     }
     if (prov) {
       const auto& p = *prov;

@@ -120,6 +120,7 @@ nlohmann::json to_json(const Summary& s) {
           {"rejected_steps", s.rejected_steps},
           {"factorizations", s.factorizations},
           {"oor_held", s.out_of_range_classes.held},
+          {"oor_no_lattice", s.out_of_range_classes.no_lattice},
           {"oor_below_sc", s.out_of_range_classes.below_sc},
           {"oor_below_bcc", s.out_of_range_classes.below_bcc},
           {"oor_above", s.out_of_range_classes.above},
@@ -152,7 +153,8 @@ Summary summary_from_json(const nlohmann::json& j) {
   s.solves = j.at("solves").get<long>();
   s.rejected_steps = j.at("rejected_steps").get<long>();
   s.factorizations = j.at("factorizations").get<long>();
-  s.out_of_range_classes = {j.at("oor_held").get<long>(), j.at("oor_below_sc").get<long>(),
+  s.out_of_range_classes = {j.at("oor_held").get<long>(), j.at("oor_no_lattice").get<long>(),
+                            j.at("oor_below_sc").get<long>(),
                             j.at("oor_below_bcc").get<long>(), j.at("oor_above").get<long>(),
                             j.at("oor_other").get<long>()};
   return s;

@@ -57,25 +57,33 @@ template <class Views, class T>
                                              eta_n, eta_t, out_of_range};
 }
 
+// The centre distance s = d/R at which a lattice of equal grains of volume 4 pi R^3 / 3 is fully
+// dense (its cell volume equals the grain's): sc s^3 = 4 pi / 3, bcc 4 s^3 / (3 sqrt 3) = 4 pi / 3.
+// Below it the lattice holds no pore at all, so no table of that lattice can have data there.
+inline constexpr double kScFullDensityS = 1.6119919540164696;   // cbrt(4 pi / 3)
+inline constexpr double kBccFullDensityS = 1.7588825220236102;  // cbrt(pi sqrt 3)
+
 // The out-of-range evaluations by where s lies (issue 17), each in the first class it fits.
 // Bounds are a table's: sc's lowest trusted s is its closed branch's lo, its highest its open
 // branch's hi, so s in the gap between the two branches is `other`.
 struct OutOfRangeClasses {
-  long held = 0;       // s below the hold point of a table with nonzero weight (no neck left)
-  long below_sc = 0;   // sc weighted (w != 1), s below sc's lowest trusted s
-  long below_bcc = 0;  // bcc weighted (w != 0), s below bcc's lowest trusted s
-  long above = 0;      // s above the highest trusted s of a table with nonzero weight
-  long other = 0;      // the rest: sc's pinch-off gap, NaN s
-  long total() const { return held + below_sc + below_bcc + above + other; }
+  long held = 0;        // s below the hold point of a table with nonzero weight (no neck left)
+  long no_lattice = 0;  // s below the full-density s of a lattice with nonzero weight
+  long below_sc = 0;    // sc weighted (w != 1), s below sc's lowest trusted s: data could exist
+  long below_bcc = 0;   // bcc weighted (w != 0), s below bcc's lowest trusted s: data could exist
+  long above = 0;       // s above the highest trusted s of a table with nonzero weight
+  long other = 0;       // the rest: sc's pinch-off gap, NaN s
+  long total() const { return held + no_lattice + below_sc + below_bcc + above + other; }
   OutOfRangeClasses& operator+=(const OutOfRangeClasses& o) {
-    held += o.held, below_sc += o.below_sc, below_bcc += o.below_bcc, above += o.above, other += o.other;
+    held += o.held, no_lattice += o.no_lattice, below_sc += o.below_sc, below_bcc += o.below_bcc,
+        above += o.above, other += o.other;
     return *this;
   }
 };
 
 template <class Mask>
 struct OutOfRangeMasks {
-  Mask held, below_sc, below_bcc, above, other;
+  Mask held, no_lattice, below_sc, below_bcc, above, other;
 };
 
 // The classes of OutOfRangeClasses as masks, disjoint and together `out_of_range` (law_terms's),
@@ -87,6 +95,9 @@ template <class Views, class T, class Mask>
   const Mask held_if = mask_or(mask_and(sc, views.sc[0].hold > s), mask_and(bcc, views.bcc.hold > s));
   const Mask held = mask_and(held_if, out_of_range);
   Mask rest = and_not(held_if, out_of_range);
+  const Mask no_lattice_if = mask_or(mask_and(sc, T(kScFullDensityS) > s), mask_and(bcc, T(kBccFullDensityS) > s));
+  const Mask no_lattice = mask_and(no_lattice_if, rest);
+  rest = and_not(no_lattice_if, rest);
   const Mask below_sc_if = mask_and(sc, views.sc[0].lo > s);
   const Mask below_sc = mask_and(below_sc_if, rest);
   rest = and_not(below_sc_if, rest);
@@ -95,7 +106,7 @@ template <class Views, class T, class Mask>
   rest = and_not(below_bcc_if, rest);
   const Mask above_if = mask_or(mask_and(sc, s > views.sc[1].hi), mask_and(bcc, s > views.bcc.hi));
   const Mask above = mask_and(above_if, rest);
-  return {held, below_sc, below_bcc, above, and_not(above_if, rest)};
+  return {held, no_lattice, below_sc, below_bcc, above, and_not(above_if, rest)};
 }
 
 struct ContactLaw {
