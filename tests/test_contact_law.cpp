@@ -65,7 +65,7 @@ TEST(EquilibriumTables, InterpolantPassesThroughTrustedRows) {
     EXPECT_FALSE(p.out_of_range);
     ++checked;
   }
-  EXPECT_EQ(checked, 68);  // trusted rows in psi60.csv
+  EXPECT_EQ(checked, 70);  // trusted rows in psi60.csv
 }
 
 TEST(EquilibriumTables, ScJumpIsKeptAndUntrustedGapIsFlagged) {
@@ -78,7 +78,8 @@ TEST(EquilibriumTables, ScJumpIsKeptAndUntrustedGapIsFlagged) {
   EXPECT_TRUE(below.out_of_range);
   EXPECT_TRUE(above.out_of_range);
   EXPECT_FALSE(t.sc(1.745).out_of_range);
-  EXPECT_TRUE(t.bcc(1.81).out_of_range);
+  EXPECT_FALSE(t.bcc(1.805).out_of_range);  // bcc trusted from 1.80 (psi60-README.md)
+  EXPECT_TRUE(t.bcc(1.795).out_of_range);
   EXPECT_TRUE(t.sc(2.05).out_of_range);
 }
 

@@ -243,16 +243,16 @@ def topology_ok(mesh, verts, faces):
 
 def compute_point(lattice, branch, s, psi, refine):
     mesh = em.BUILDERS[(lattice, branch)](s, psi)
-    if lattice == "sc" and branch == "open_pores":
-        # Newton steps first (cheap); where they fail the trust rules (psi = 45: some states blow
-        # up or stall), the line-search schedule, which never raises the energy (2-8x the cost).
-        # The row records the schedule it comes from.
+    if branch == "open_pores":
+        # Newton steps first (cheap); where they fail the trust rules (psi = 45 sc: some states
+        # blow up or stall; bcc near its branch end at 1.80-1.81, refinements 3 and 4: the +-delta
+        # excursions diverge), the line-search schedule, which never raises the energy (2-20x the
+        # cost). The row records the schedule it comes from.
         row = measure(mesh, parse(run_evolver(mesh, refine, use_newton=True)), refine, "newton")
         if row["trusted"]:
             return row
         return measure(mesh, parse(run_evolver(mesh, refine, use_newton=False)), refine, "seek")
-    return measure(mesh, parse(run_evolver(mesh, refine)), refine,
-                   "newton" if lattice == "bcc" else "seek")
+    return measure(mesh, parse(run_evolver(mesh, refine)), refine, "seek")
 
 
 def measure(mesh, parsed, refine, schedule):
