@@ -5,7 +5,7 @@
 
 Per run (setup, Z0, variant): wall s, steps, CG iterations (and solves, rejected steps where the
 store has them) in both, and the differences of the times to density 0.75 / 0.80 / 0.85
-(relative), of Z at density 0.80 and of the final Z. The databases are opened read-only.
+(relative), of Z at densities 0.80 and 0.85 and of the final Z. The databases are opened read-only.
 """
 import argparse
 import os
@@ -29,6 +29,7 @@ def runs(path, study):
         d = dict(row)
         zr = curve(con, d["run_id"], "density, mean_z")
         d["z_at_080"] = interpolate(zr, 0.80)
+        d["z_at_085"] = interpolate(zr, 0.85)
         out[d["axes"]] = d
     return out
 
@@ -50,17 +51,17 @@ def main():
     a = ap.parse_args()
     old, new = runs(a.old, a.study), runs(a.new, a.study)
     lines = ["| run | wall s old / new | steps old / new | CG iterations old / new | solves, rejected (new) | "
-             "Δt_0.75 / Δt_0.80 / Δt_0.85 (rel.) | ΔZ(0.80) | Δ final Z |", "|---|---|---|---|---|---|---|---|"]
+             "Δt_0.75 / Δt_0.80 / Δt_0.85 (rel.) | ΔZ(0.80) | ΔZ(0.85) | Δ final Z |", "|---|---|---|---|---|---|---|---|---|"]
     tot_old = tot_new = 0
     for axes in sorted(set(old) & set(new)):
         o, n = old[axes], new[axes]
         tot_old += o["wall_s"] or 0
         tot_new += n["wall_s"] or 0
         dt = " / ".join(fmt(rel(o[k], n[k]), "{:+.1e}") for k in ("time_to_075_s", "time_to_080_s", "time_to_085_s"))
-        dz = None if o["z_at_080"] is None or n["z_at_080"] is None else n["z_at_080"] - o["z_at_080"]
+        dz, dz85 = (None if o[k] is None or n[k] is None else n[k] - o[k] for k in ("z_at_080", "z_at_085"))
         lines.append(f"| {axes} | {o['wall_s']:.0f} / {n['wall_s']:.0f} | {o['steps']} / {n['steps']} | "
                      f"{o['cg_iterations_total']:,} / {n['cg_iterations_total']:,} | {fmt(n['solves'], '{}')}, "
-                     f"{fmt(n['rejected_steps'], '{}')} | {dt} | {fmt(dz, '{:+.3f}')} | "
+                     f"{fmt(n['rejected_steps'], '{}')} | {dt} | {fmt(dz, '{:+.3f}')} | {fmt(dz85, '{:+.3f}')} | "
                      f"{n['final_mean_z'] - o['final_mean_z']:+.3f} |")
     lines.append(f"\nRun wall time in all: {tot_old:,.0f} s old, {tot_new:,.0f} s new "
                  f"({len(set(old) & set(new))} runs matched; only in old {len(set(old) - set(new))}, "
