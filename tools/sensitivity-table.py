@@ -135,8 +135,8 @@ def oor_at(con, r, rho):
     pts = studydb.curve(con, r["run_id"], "density, out_of_range_fraction")
     if not pts:
         return None
-    if rho >= pts[-1][0]:
-        return r.get("out_of_range_fraction")
+    if rho >= pts[-1][0]:  # not reached: the run's share at its end (the last sample's is the summary's)
+        return pts[-1][1]
     return studydb.interpolate(pts, max(rho, pts[0][0]))
 
 
