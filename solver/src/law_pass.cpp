@@ -42,8 +42,8 @@ template <class K, class Views, class T>
            law.sintering_force, law.neck_ratio);
   sum.out_of_range += mask_count(law.out_of_range);
   const auto cls = classify_out_of_range(views, law.s, g.w, law.out_of_range);
-  sum.classes += {mask_count(cls.held), mask_count(cls.no_lattice), mask_count(cls.below_sc), mask_count(cls.below_bcc), mask_count(cls.above),
-                  mask_count(cls.other)};
+  sum.classes += {mask_count(cls.held),     mask_count(cls.no_lattice), mask_count(cls.below_sc),
+                  mask_count(cls.below_bcc), mask_count(cls.above),      mask_count(cls.other)};
   sum.eta = sum.eta + law.eta_n;
   sum.box_diag = mul_add(law.eta_n * g.rij, g.rij, sum.box_diag);  // box row: sum_c len (eta_n len) and sum_c F_a len
   sum.box_rhs = mul_add(law.sintering_force, g.rij, sum.box_rhs);
