@@ -167,6 +167,15 @@ done
 # What the requeue caught: the run under way is interrupted in the copy published at the stop
 # (unless it finished first).
 caught="$(sqlite3 "$pub0" "SELECT status FROM runs WHERE run_id = '$busy'" 2>/dev/null || true)"
+# The old instance checkpoints and exits on SIGTERM: let it finish before its scratch goes. And
+# start the task again only in a later second than the requeue: slurmd refuses a launch whose
+# credential is not newer, in whole seconds, than the requeue's revocation ("Job credential
+# revoked"; the task then fails instead of restarting).
+for _ in $(seq 100); do
+  grep -q "processes started)" "$T/results/tiny.campaign/logs/shard-0.log" 2>/dev/null && break
+  sleep 0.1
+done
+sleep 2
 rm -rf "$T/scratch/sinter-tiny-shard-000-of-004"   # as if it starts on another node
 scontrol update JobId="${array}_0" StartTime=now
 echo "requeued shard 0 with $done_at_requeue of $runs0 runs done in its published copy; run ${busy:0:12} under way: $caught"
