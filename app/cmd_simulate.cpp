@@ -60,11 +60,15 @@ void run_simulate(const SimulateOptions& o) {
                sum.stop_reason.c_str(), sum.steps, sum.final_density, sum.final_mean_z,
                sum.final_time_s, sum.out_of_range_fraction, sum.solves, sum.cg_iterations_total,
                sum.rejected_steps, sum.factorizations);
-  const OutOfRangeClasses& oor = sum.out_of_range_classes;
+  const auto oor = sum.out_of_range_classes.counts();
   const double per = sum.law_evaluations ? 1.0 / sum.law_evaluations : 0;
-  std::fprintf(stderr, "out-of-table by class (fractions of all law evaluations): held %.3g, no lattice %.3g, "
-                       "below sc %.3g, below bcc %.3g, above %.3g, other %.3g\n",
-               oor.held * per, oor.no_lattice * per, oor.below_sc * per, oor.below_bcc * per, oor.above * per, oor.other * per);
+  std::string by_class;
+  for (std::size_t k = 0; k < oor.size(); ++k) {
+    char part[64];
+    std::snprintf(part, sizeof part, "%s%s %.3g", k ? ", " : "", OutOfRangeClasses::kNames[k], oor[k] * per);
+    by_class += part;
+  }
+  std::fprintf(stderr, "out-of-table by class (fractions of all law evaluations): %s\n", by_class.c_str());
   if (sum.failure != Failure::none)
     throw std::runtime_error("run failed (" + to_string(sum.failure) + "): " + sum.failure_message);
 }

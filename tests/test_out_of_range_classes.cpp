@@ -1,4 +1,4 @@
-// The out-of-range evaluations by class (issue 17) in real runs: the five classes add up to the
+// The out-of-range evaluations by class (issue 17) in real runs: the six classes add up to the
 // run's out-of-range total, a class the law cannot reach stays empty, and a checkpoint carries
 // them. Each class on its own is pinned by LawPass/AnyLawKernel.OutOfRangeEvaluationsAreClassified
 // (test_quasi_static_blocks).

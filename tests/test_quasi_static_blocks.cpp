@@ -347,10 +347,8 @@ class LawKernelTest : public ::testing::TestWithParam<LawKernel> {
 using VectorLawKernel = LawKernelTest;
 using AnyLawKernel = LawKernelTest;
 std::string param_name(const ::testing::TestParamInfo<LawKernel>& i) { return kernel_name(i.param); }
-// held, no_lattice, below_sc, below_bcc, above, other: in one array, so that a mismatch prints all six.
-std::array<long, 6> class_counts(const OutOfRangeClasses& c) {
-  return {c.held, c.no_lattice, c.below_sc, c.below_bcc, c.above, c.other};
-}
+// In one array (OutOfRangeClasses::kNames order), so that a mismatch prints all six.
+std::array<long, 6> class_counts(const OutOfRangeClasses& c) { return c.counts(); }
 
 }  // namespace
 

@@ -937,9 +937,9 @@ bool Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
     }
     if (summary) {
       const auto& m = *summary;
-      const OutOfRangeClasses& oor = m.out_of_range_classes;
-      db_.prepare("INSERT OR REPLACE INTO run_summary VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)")
-          .bind(1, t.id).bind(2, m.time_to_density_s[0]).bind(3, m.time_to_density_s[1])
+      const auto oor = m.out_of_range_classes.counts();
+      Statement ins = db_.prepare("INSERT OR REPLACE INTO run_summary VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+      ins.bind(1, t.id).bind(2, m.time_to_density_s[0]).bind(3, m.time_to_density_s[1])
           .bind(4, m.time_to_density_s[2]).bind(5, m.time_to_density_s[3])
           .bind(6, m.final_density).bind(7, m.final_mean_z).bind(8, m.final_time_s)
           .bind(9, m.steps)
@@ -948,8 +948,9 @@ bool Store::finish_attempt(const ClaimedTask& t, const Owner& me, const AttemptO
           .bind(11, m.failure_message.empty() ? std::optional<std::string>() : m.failure_message)
           .bind(12, m.stop_reason).bind(13, m.out_of_range_fraction).bind(14, m.law_evaluations)
           .bind(15, m.cg_iterations_total).bind(16, m.neighbor_rebuilds).bind(17, m.solves)
-          .bind(18, m.rejected_steps).bind(19, m.factorizations).bind(20, oor.held).bind(21, oor.no_lattice)
-          .bind(22, oor.below_sc).bind(23, oor.below_bcc).bind(24, oor.above).bind(25, oor.other).run();
+          .bind(18, m.rejected_steps).bind(19, m.factorizations);
+      for (std::size_t k = 0; k < oor.size(); ++k) ins.bind(static_cast<int>(20 + k), oor[k]);  // oor_* in kNames order
+      ins.run();
     }
     if (prov) {
       const auto& p = *prov;

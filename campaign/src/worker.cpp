@@ -104,7 +104,7 @@ nlohmann::json to_json(const Summary& s) {
   nlohmann::json t = nlohmann::json::array();
   for (double v : s.time_to_density_s) t.push_back(std::isfinite(v) ? nlohmann::json(v) : nlohmann::json());
   auto d = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
-  return {{"time_to_density_s", t},
+  nlohmann::json j = {{"time_to_density_s", t},
           {"final_density", d(s.final_density)},
           {"final_mean_z", d(s.final_mean_z)},
           {"final_time_s", d(s.final_time_s)},
@@ -118,13 +118,10 @@ nlohmann::json to_json(const Summary& s) {
           {"neighbor_rebuilds", s.neighbor_rebuilds},
           {"solves", s.solves},
           {"rejected_steps", s.rejected_steps},
-          {"factorizations", s.factorizations},
-          {"oor_held", s.out_of_range_classes.held},
-          {"oor_no_lattice", s.out_of_range_classes.no_lattice},
-          {"oor_below_sc", s.out_of_range_classes.below_sc},
-          {"oor_below_bcc", s.out_of_range_classes.below_bcc},
-          {"oor_above", s.out_of_range_classes.above},
-          {"oor_other", s.out_of_range_classes.other}};
+          {"factorizations", s.factorizations}};
+  const auto oor = s.out_of_range_classes.counts();
+  for (std::size_t k = 0; k < oor.size(); ++k) j[std::string("oor_") + OutOfRangeClasses::kNames[k]] = oor[k];
+  return j;
 }
 
 Failure failure_from_string(const std::string& s) {
@@ -153,10 +150,9 @@ Summary summary_from_json(const nlohmann::json& j) {
   s.solves = j.at("solves").get<long>();
   s.rejected_steps = j.at("rejected_steps").get<long>();
   s.factorizations = j.at("factorizations").get<long>();
-  s.out_of_range_classes = {j.at("oor_held").get<long>(), j.at("oor_no_lattice").get<long>(),
-                            j.at("oor_below_sc").get<long>(),
-                            j.at("oor_below_bcc").get<long>(), j.at("oor_above").get<long>(),
-                            j.at("oor_other").get<long>()};
+  std::array<long, OutOfRangeClasses::kNames.size()> oor{};
+  for (std::size_t k = 0; k < oor.size(); ++k) oor[k] = j.at(std::string("oor_") + OutOfRangeClasses::kNames[k]).get<long>();
+  s.out_of_range_classes = OutOfRangeClasses::from_counts(oor);
   return s;
 }
 

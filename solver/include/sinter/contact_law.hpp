@@ -2,6 +2,7 @@
 // The variable-Z Riedel–Svoboda contact law as a small value type (MODEL.md sections 3-4):
 // parameters fixed for one step (temperature, options, tables) and one inline evaluation per
 // contact. The force/assembly loops are written once, elsewhere, around it.
+#include <array>
 #include <cmath>
 
 #include "sinter/params.hpp"
@@ -73,6 +74,11 @@ struct OutOfRangeClasses {
   long below_bcc = 0;   // bcc weighted (w != 0), s below bcc's lowest trusted s: data could exist
   long above = 0;       // s above the highest trusted s of a table with nonzero weight
   long other = 0;       // the rest: sc's pinch-off gap, NaN s
+  // The classes in this order under these names (the store's columns and the worker's keys are
+  // "oor_" + name).
+  static constexpr std::array<const char*, 6> kNames{"held", "no_lattice", "below_sc", "below_bcc", "above", "other"};
+  std::array<long, 6> counts() const { return {held, no_lattice, below_sc, below_bcc, above, other}; }
+  static OutOfRangeClasses from_counts(const std::array<long, 6>& c) { return {c[0], c[1], c[2], c[3], c[4], c[5]}; }
   long total() const { return held + no_lattice + below_sc + below_bcc + above + other; }
   OutOfRangeClasses& operator+=(const OutOfRangeClasses& o) {
     held += o.held, no_lattice += o.no_lattice, below_sc += o.below_sc, below_bcc += o.below_bcc,
