@@ -9,6 +9,7 @@
 
 #include "sinter/contact_law.hpp"
 #include "sinter/tables.hpp"
+#include "support/bcc_closed_table.hpp"
 #include "support/temp_dir.hpp"
 
 using namespace sinter;
@@ -81,6 +82,42 @@ TEST(EquilibriumTables, ScJumpIsKeptAndUntrustedGapIsFlagged) {
   EXPECT_FALSE(t.bcc(1.805).out_of_range);  // bcc trusted from 1.80 (psi60-README.md)
   EXPECT_TRUE(t.bcc(1.795).out_of_range);
   EXPECT_TRUE(t.sc(2.05).out_of_range);
+}
+
+TEST(EquilibriumTables, BccClosedPoreBranchIsSwitchedLikeSc) {
+  const sinter::test::TempDir tmp;
+  const EquilibriumSurfaces t = load_equilibrium_surfaces(sinter::test::table_with_bcc_closed_rows(tmp));
+  ASSERT_EQ(t.bcc.branches.size(), 2u);
+  EXPECT_NEAR(t.bcc.s_jump, sinter::test::kBccClosedJump, 1e-12);  // last closed row, first bcc row
+  for (const auto& r : sinter::test::kBccClosedRows) {  // knots to 1e-9, as the shipped rows
+    EXPECT_NEAR(t.bcc(r.s).X, r.X, 1e-9 * r.X);
+    EXPECT_NEAR(t.bcc(r.s).Fhat, r.F, 1e-9 * r.F);
+    EXPECT_FALSE(t.bcc(r.s).out_of_range);
+  }
+  const SurfaceBranch& closed = t.bcc.branches[0];
+  const double jump = t.bcc.s_jump;
+  // Each side of the jump reads its own branch, extrapolated and flagged in the gap.
+  EXPECT_EQ(t.bcc(jump - 1e-9).Fhat, closed(jump - 1e-9).Fhat);
+  EXPECT_TRUE(t.bcc(jump - 1e-9).out_of_range);
+  EXPECT_EQ(t.bcc(jump).Fhat, t.bcc.branches[1](jump).Fhat);
+  EXPECT_TRUE(t.bcc(jump).out_of_range);
+  EXPECT_EQ(t.bcc(1.85).Fhat, shipped_equilibrium_surfaces().bcc(1.85).Fhat);  // open branch unchanged
+  // The law reads the branch at s: constant Z = 8 is bcc alone.
+  ModelOptions o;
+  o.variant = ModelVariant::constant_z8;
+  const ContactLaw law = ContactLaw::at(Material{}, o, t, 1500, 8);
+  const double R = 75e-9;
+  const double f_knot = Material{}.surface_energy_J_m2 * R * 11.2;
+  EXPECT_NEAR(law.evaluate(R, R, 1.775 * R, 8, 8).sintering_force_N, f_knot, 1e-9 * f_knot);
+  EXPECT_FALSE(law.evaluate(R, R, 1.775 * R, 8, 8).out_of_range);
+  // Overlapping branches are refused: a closed row above the first open trusted row.
+  std::ofstream(tmp.file("psi60-bcc-closed.csv"), std::ios::app) << "bcc,8,60.0,1.81,closed_pores,0.5,9,,,,1,,\n";
+  try {
+    load_equilibrium_surfaces(tmp.file("psi60-bcc-closed.csv"));
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bcc branches overlap"), std::string::npos) << e.what();
+  }
 }
 
 TEST(EquilibriumTables, LinearExtrapolationBeyondTheEnds) {

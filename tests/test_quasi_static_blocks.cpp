@@ -12,6 +12,7 @@
 #include "sinter/quasi_static.hpp"
 #include "sinter/reference.hpp"
 #include "sinter/simulation.hpp"
+#include "support/bcc_closed_table.hpp"
 #include "support/lattices.hpp"
 #include "support/law_sweep.hpp"
 
@@ -452,9 +453,9 @@ TEST_P(AnyLawKernel, OutOfRangeEvaluationsAreClassified) {
   const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, shipped_equilibrium_surfaces(), 1500, 7);
   const SurfaceViews& v = law.views;
   const double hold = v.sc[0].hold, sc_lo = v.sc[0].lo, closed_hi = v.sc[0].hi, jump = v.s_jump;
-  const double open_lo = v.sc[1].lo, sc_hi = v.sc[1].hi, bcc_lo = v.bcc.lo, bcc_hi = v.bcc.hi;
+  const double open_lo = v.sc[1].lo, sc_hi = v.sc[1].hi, bcc_lo = v.bcc[0].lo, bcc_hi = v.bcc[1].hi;
   const double sc_full = kScFullDensityS, bcc_full = kBccFullDensityS;
-  ASSERT_EQ(hold, v.bcc.hold);
+  ASSERT_EQ(hold, v.bcc[0].hold);
   // psi60: 1.5 < 1.612 < 1.66 < 1.71 < 1.715 < 1.74 < 1.759 < bcc lo < 2.04 < 2.06, which the cases rely on.
   ASSERT_TRUE(hold < sc_full && sc_full < sc_lo && sc_lo < closed_hi && closed_hi < jump && jump < open_lo &&
               open_lo < bcc_full && bcc_full < bcc_lo && bcc_lo < sc_hi && sc_hi < bcc_hi);
@@ -520,6 +521,41 @@ TEST_P(AnyLawKernel, OutOfRangeEvaluationsAreClassified) {
     if (c.expected != none) all_expected[c.expected] += 3;
   }
   EXPECT_EQ(counts(all), all_expected);
+}
+
+TEST_P(AnyLawKernel, BccClosedPoreBranchIsReadBelowItsJump) {
+  // A table with a bcc closed-pore branch (support/bcc_closed_table.hpp): every kernel reads the
+  // branch at s, as ContactLaw::evaluate does (1e-12: the vector kernels differ by round-off),
+  // and counts the gap between the branches as `other`, below the closed branch as `below_bcc`.
+  const test::TempDir tmp;
+  const EquilibriumSurfaces t = load_equilibrium_surfaces(test::table_with_bcc_closed_rows(tmp));
+  ModelOptions o;
+  o.variant = ModelVariant::constant_z8;
+  const ContactLaw law = ContactLaw::at(Material{}, o, t, 1500, 8);
+  enum Class { below_bcc = 3, other = 5, none = 6 };
+  const double jump = test::kBccClosedJump;
+  const std::vector<std::pair<double, int>> cases = {{1.7595, below_bcc}, {1.770, none}, {jump - 0.0015, other},
+                                                     {jump + 0.0015, other}, {1.85, none}};
+  const double R = 75e-9;
+  const std::vector<double> radius(2, R);
+  const std::vector<int> z = {8, 8};
+  for (const auto& [s, expected] : cases) {
+    const std::vector<ContactGeometry> contacts(9, ContactGeometry{0, 1, Vec3(s * R, 0, 0), s * R});
+    QuasiStaticSystem sys;
+    sys.law_kernel = GetParam();
+    sys.assemble_law(contacts, radius, z, law, 1e-9, 1);
+    const ContactCoefficients e = law.evaluate(R, R, s * R, 8, 8);
+    for (std::size_t k = 0; k < contacts.size(); ++k) {
+      EXPECT_NEAR(sys.sintering_force()[k], e.sintering_force_N, 1e-12 * e.sintering_force_N) << "s " << s;
+      EXPECT_NEAR(sys.neck_ratio()[k], e.neck_ratio, 1e-12 * e.neck_ratio) << "s " << s;
+    }
+    std::array<long, 6> want{};
+    if (expected != none) want[expected] = 9;
+    EXPECT_EQ(class_counts(sys.out_of_range_classes), want) << "s " << s;
+  }
+  // The closed branch's own value at a knot (not the open branch's extrapolation).
+  EXPECT_NEAR(law.evaluate(R, R, 1.775 * R, 8, 8).sintering_force_N / (Material{}.surface_energy_J_m2 * R), 11.2,
+              1e-9 * 11.2);
 }
 
 INSTANTIATE_TEST_SUITE_P(LawPass, AnyLawKernel,

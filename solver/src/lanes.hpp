@@ -186,8 +186,8 @@ struct BranchLanes {  // BranchView in lanes
 
 template <class D>
 struct ViewsLanes {  // SurfaceViews in lanes
-  BranchLanes<D> sc[2], bcc;
-  D s_jump;
+  BranchLanes<D> sc[2], bcc[2];
+  D s_jump, bcc_jump;
 };
 
 template <class D>
@@ -198,7 +198,8 @@ BranchLanes<D> broadcast(const BranchView& v) {
 
 template <class D>
 ViewsLanes<D> broadcast(const SurfaceViews& v) {
-  return {{broadcast<D>(v.sc[0]), broadcast<D>(v.sc[1])}, broadcast<D>(v.bcc), D(v.s_jump)};
+  return {{broadcast<D>(v.sc[0]), broadcast<D>(v.sc[1])}, {broadcast<D>(v.bcc[0]), broadcast<D>(v.bcc[1])},
+          D(v.s_jump), D(v.bcc_jump)};
 }
 
 template <class D>

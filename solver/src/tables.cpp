@@ -103,10 +103,13 @@ BranchView SurfaceBranch::view() const {
 }
 
 SurfaceViews::SurfaceViews(const SurfaceTable& sc_table, const SurfaceTable& bcc_table) {
-  sc[0] = sc_table.branches[0].view();
-  sc[1] = sc_table.branches.size() > 1 ? sc_table.branches[1].view() : sc[0];
-  s_jump = sc_table.branches.size() > 1 ? sc_table.s_jump : HUGE_VAL;
-  bcc = bcc_table.branches[0].view();
+  auto flat = [](const SurfaceTable& t, BranchView (&v)[2], double& jump) {
+    v[0] = t.branches[0].view();
+    v[1] = t.branches.size() > 1 ? t.branches[1].view() : v[0];
+    jump = t.branches.size() > 1 ? t.s_jump : HUGE_VAL;
+  };
+  flat(sc_table, sc, s_jump);
+  flat(bcc_table, bcc, bcc_jump);
 }
 
 EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
@@ -128,7 +131,8 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
   std::map<std::string, Rows> rows;  // key: lattice/branch
   double psi = -1;
   std::map<std::string, std::pair<double, double>> all_s;  // s range of every row, trusted or not
-  for (const char* k : {"sc/closed_pores", "sc/open_pores"}) all_s[k] = {1e9, -1e9};
+  for (const char* k : {"sc/closed_pores", "sc/open_pores", "bcc/closed_pores", "bcc/open_pores"})
+    all_s[k] = {1e9, -1e9};
   for (int lineno = 2; std::getline(in, line); ++lineno) {
     if (line.empty()) continue;
     std::vector<std::string> f;
@@ -169,25 +173,28 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
     if (it == rows.end()) throw InputError(path + ": no trusted rows for " + key);
     return SurfaceBranch(it->second.s, it->second.X, it->second.F);
   };
+  // A lattice may lack a trusted closed-pore branch (psi45 sc: no converged closed-pore state
+  // while the force is attractive, solver/data/psi45-README.md); it is then its open branch alone.
+  auto lattice = [&](const std::string& name, int z, SurfaceTable& t) {
+    t.z = z;
+    if (rows.count(name + "/closed_pores")) {
+      t.branches.push_back(branch(name + "/closed_pores"));
+      t.branches.push_back(branch(name + "/open_pores"));
+      // The branch switch lies between the last closed-pore row and the first open-pore row of
+      // the data, trusted or not (psi60 sc: 1.71 and 1.72, so s_jump = 1.715 as its README states):
+      // the table's rows say which branch is the equilibrium at each s.
+      t.s_jump = 0.5 * (all_s[name + "/closed_pores"].second + all_s[name + "/open_pores"].first);
+      if (!(t.s_jump > t.branches[0].hi() - 1e-12 && t.s_jump < t.branches[1].lo()))
+        throw InputError(path + ": " + name + " branches overlap in s");
+    } else {
+      t.branches.push_back(branch(name + "/open_pores"));
+    }
+  };
   EquilibriumSurfaces out;
   out.source = path;
   out.psi_deg = psi;
-  out.sc.z = 6;
-  // A table may lack a trusted closed-pore branch (psi45: no converged closed-pore state while
-  // the force is attractive, solver/data/psi45-README.md); sc is then the open branch alone.
-  if (rows.count("sc/closed_pores")) {
-    out.sc.branches.push_back(branch("sc/closed_pores"));
-    out.sc.branches.push_back(branch("sc/open_pores"));
-    // The branch switch lies between the last closed-pore row and the first open-pore row of
-    // the data, trusted or not (psi60: 1.71 and 1.72, so s_jump = 1.715 as its README states).
-    out.sc.s_jump = 0.5 * (all_s["sc/closed_pores"].second + all_s["sc/open_pores"].first);
-    if (!(out.sc.s_jump > out.sc.branches[0].hi() - 1e-12 && out.sc.s_jump < out.sc.branches[1].lo()))
-      throw InputError(path + ": sc branches overlap in s");
-  } else {
-    out.sc.branches.push_back(branch("sc/open_pores"));
-  }
-  out.bcc.z = 8;
-  out.bcc.branches.push_back(branch("bcc/open_pores"));
+  lattice("sc", 6, out.sc);
+  lattice("bcc", 8, out.bcc);
   return out;
 }
 

@@ -46,7 +46,7 @@ template <class Views, class T>
   const T r_star = p * p * d, inv_r_star = m * m * d;
   const T s = k.overlap ? neg_mul_add(m - rij, inv_r_star, T(2.0)) : rij * inv_r_star;
   const auto p6 = read_branch(pick(views.sc, s >= views.s_jump), s);  // sc: the branch at s
-  const auto p8 = read_branch(views.bcc, s);
+  const auto p8 = read_branch(pick(views.bcc, s >= views.bcc_jump), s);
   const T neck_ratio = mul_add(p8.X - p6.X, w, p6.X);
   const T fhat = mul_add(p8.F - p6.F, w, p6.F);
   // A table counts only where its weight is nonzero.
@@ -65,8 +65,8 @@ inline constexpr double kScFullDensityS = 1.6119919540164696;   // cbrt(4 pi / 3
 inline constexpr double kBccFullDensityS = 1.7588825220236102;  // cbrt(pi sqrt 3)
 
 // The out-of-range evaluations by where s lies (issue 17), each in the first class it fits.
-// Bounds are a table's: sc's lowest trusted s is its closed branch's lo, its highest its open
-// branch's hi, so s in the gap between the two branches is `other`.
+// Bounds are a table's: a lattice's lowest trusted s is its closed branch's lo (if it has one),
+// its highest its open branch's hi, so s in the gap between the two branches is `other`.
 struct OutOfRangeClasses {
   long held = 0;        // s below the hold point of a table with nonzero weight (no neck left)
   long no_lattice = 0;  // s below the full-density s of a lattice with nonzero weight
@@ -98,7 +98,7 @@ template <class Views, class T, class Mask>
 [[gnu::always_inline]] inline OutOfRangeMasks<Mask> classify_out_of_range(const Views& views, T s, T w,
                                                                           Mask out_of_range) {
   const auto sc = w != T(1.0), bcc = w != T(0.0);
-  const Mask held_if = mask_or(mask_and(sc, views.sc[0].hold > s), mask_and(bcc, views.bcc.hold > s));
+  const Mask held_if = mask_or(mask_and(sc, views.sc[0].hold > s), mask_and(bcc, views.bcc[0].hold > s));
   const Mask held = mask_and(held_if, out_of_range);
   Mask rest = and_not(held_if, out_of_range);
   const Mask no_lattice_if = mask_or(mask_and(sc, T(kScFullDensityS) > s), mask_and(bcc, T(kBccFullDensityS) > s));
@@ -107,10 +107,10 @@ template <class Views, class T, class Mask>
   const Mask below_sc_if = mask_and(sc, views.sc[0].lo > s);
   const Mask below_sc = mask_and(below_sc_if, rest);
   rest = and_not(below_sc_if, rest);
-  const Mask below_bcc_if = mask_and(bcc, views.bcc.lo > s);
+  const Mask below_bcc_if = mask_and(bcc, views.bcc[0].lo > s);
   const Mask below_bcc = mask_and(below_bcc_if, rest);
   rest = and_not(below_bcc_if, rest);
-  const Mask above_if = mask_or(mask_and(sc, s > views.sc[1].hi), mask_and(bcc, s > views.bcc.hi));
+  const Mask above_if = mask_or(mask_and(sc, s > views.sc[1].hi), mask_and(bcc, s > views.bcc[1].hi));
   const Mask above = mask_and(above_if, rest);
   return {held, no_lattice, below_sc, below_bcc, above, and_not(above_if, rest)};
 }
@@ -177,7 +177,7 @@ inline ContactLaw ContactLaw::at(const Material& m, const ModelOptions& o,
   law.tables = &t;
   law.views = SurfaceViews(t.sc, t.bcc);
   if (o.table_extrapolation == TableExtrapolation::hold_force)
-    for (BranchView* v : {&law.views.sc[0], &law.views.sc[1], &law.views.bcc})
+    for (BranchView* v : {&law.views.sc[0], &law.views.sc[1], &law.views.bcc[0], &law.views.bcc[1]})
       v->dF[0] = v->dF[1] = 0;
   law.surface_energy_J_m2 = m.surface_energy_J_m2;
   law.kinetic_factor =

@@ -7,6 +7,7 @@
 //    tabulated with its slope on a uniform grid and read back by cubic Hermite interpolation;
 //  - sc has two branches (closed pores s <= 1.71, open pores s >= 1.74) with a physical jump of
 //    the force; the jump is kept, placed at s_jump = 1.715 (the midpoint of the untrusted gap);
+//    a table may give bcc a closed-pore branch too, switched the same way at bcc_jump;
 //  - beyond a branch's trusted range the value is extrapolated linearly with the end slope and
 //    the evaluation is flagged out of range (counted by the caller); below s = kHoldBelowS the
 //    value is held at its extrapolation there (an overlap of half R* and more: no neck left).
@@ -107,11 +108,11 @@ struct SurfaceTable {
   }
 };
 
-// Both lattices flat, for the contact law: sc as two branches split at s_jump (one branch:
-// both the same, s_jump never reached), bcc as one.
+// Both lattices flat, for the contact law: each as two branches split at its jump, sc at s_jump
+// and bcc at bcc_jump (one branch: both the same, the jump never reached).
 struct SurfaceViews {
-  BranchView sc[2], bcc;
-  double s_jump = 0;
+  BranchView sc[2], bcc[2];
+  double s_jump = 0, bcc_jump = 0;
   SurfaceViews() = default;
   SurfaceViews(const SurfaceTable& sc_table, const SurfaceTable& bcc_table);
   SurfacePoint sc_at(double s) const { return pick(sc, s >= s_jump).at(s); }
