@@ -8,6 +8,8 @@ import math
 
 # Facet colours mark the facet kind; Evolver copies colours to the facets a refinement makes.
 FREE1, GB, FREE2 = 1, 2, 4
+GB2 = 5  # bcc: a square ({100}) GB with a second neighbour
+MIRROR = 3  # a facet of zero tension on a mirror plane: closes a body for its volume only
 
 
 class Mesh:
@@ -24,12 +26,13 @@ class Mesh:
         self.verts.append((p[0], p[1], p[2], frozenset(cons)))
         return len(self.verts) - 1
 
-    def face(self, a, b, c, colour, tension, outward_from, body_signs):
-        """Triangle oriented so that its normal points away from `outward_from`."""
+    def face(self, a, b, c, colour, tension, outward_from, body_signs, toward=False):
+        """Triangle oriented so that its normal points away from `outward_from` (toward it if
+        `toward`: a pore surface about its centre)."""
         pa, pb, pc = (self.verts[i][:3] for i in (a, b, c))
         n = cross(sub(pb, pa), sub(pc, pa))
         cen = [(pa[k] + pb[k] + pc[k]) / 3 for k in range(3)]
-        if dot(n, sub(cen, outward_from)) < 0:
+        if (dot(n, sub(cen, outward_from)) < 0) != toward:
             b, c = c, b
         self.faces.append((a, b, c, colour, tension))
         for body, sign in body_signs:
@@ -91,9 +94,10 @@ def on_sphere(p, centre, r):
     return [centre[k] + r * d[k] / n for k in range(3)]
 
 
-def patch(mesh, loop, centre, r, rings, colour, tension, body_signs, outward_from):
+def patch(mesh, loop, centre, r, rings, colour, tension, body_signs, outward_from, toward=False):
     """Free-surface patch: a boundary loop of vertex ids filled by rings shrinking to one apex,
-    the ring points pushed onto the sphere (centre, r) that starts the evolution."""
+    the ring points pushed onto the sphere (centre, r) that starts the evolution. Facets face
+    away from `outward_from` (toward it if `toward`)."""
     pts = [mesh.verts[i][:3] for i in loop]
     mean = [sum(p[k] for p in pts) / len(pts) for k in range(3)]
     apex = on_sphere(mean, centre, r)
@@ -105,12 +109,13 @@ def patch(mesh, loop, centre, r, rings, colour, tension, body_signs, outward_fro
         n = len(ring)
         for i in range(n):
             a, b, c, d = prev[i], prev[(i + 1) % n], ring[(i + 1) % n], ring[i]
-            mesh.face(a, b, c, colour, tension, outward_from, body_signs)
-            mesh.face(a, c, d, colour, tension, outward_from, body_signs)
+            mesh.face(a, b, c, colour, tension, outward_from, body_signs, toward)
+            mesh.face(a, c, d, colour, tension, outward_from, body_signs, toward)
         prev = ring
     top = mesh.vertex(apex)
     for i in range(len(prev)):
-        mesh.face(prev[i], prev[(i + 1) % len(prev)], top, colour, tension, outward_from, body_signs)
+        mesh.face(prev[i], prev[(i + 1) % len(prev)], top, colour, tension, outward_from, body_signs,
+                  toward)
 
 
 def arc(mesh, p0, p1, centre, r, n, cons):
@@ -281,5 +286,76 @@ def build_bcc(s, psi_deg, n=3, rings=3):
     return m
 
 
+def segment(mesh, p0, p1, n, cons):
+    """n - 1 interior vertices on the straight segment from p0 to p1."""
+    return [mesh.vertex([p0[k] + j / n * (p1[k] - p0[k]) for k in range(3)], cons) for j in range(1, n)]
+
+
+def build_bcc_closed(s, psi_deg, n=3, rings=3, rho=0.25):
+    """The bcc wedge when every face of the grain's cell is a GB: the (111) GB fills its hexagon
+    sector and meets grain 1's square GB (x = h) and grain 2's (z = 0) along junction lines on the
+    hexagon edges (x = h, y + z = h/2 and z = 0, x + y = 3h/2); the pore is isolated at the cell
+    vertex W = (h, h/2, 0), where four grains meet (the final-stage pore of a truncated
+    octahedron). Body 1's pore surface meets its square GB at psi and the mirror z = 0; body 2's
+    its square GB and the mirror x = h. The start: a pore sphere of radius rho * h about W.
+    Body 2's mirror region on x = h is closed by facets of zero tension, so every body's volume
+    is its facets' flux and no constraint needs a content integral (an edge integral on x = h
+    would also act on grain 1's square GB edges there)."""
+    m = Mesh("bcc", "closed_pores", s, psi_deg)
+    m.copies = 6
+    h = s / math.sqrt(3)
+    m.header = ["symmetric_content"]
+    m.constraints[1] = ("z = 0", None)
+    m.constraints[2] = ("x - y = 0", None)
+    m.constraints[3] = ("y - z = 0", None)
+    m.constraints[4] = ("x = ss/sqrt(3)", None)
+    m.constraints[5] = ("x + y + z = ss*sqrt(3)/2", None)
+    m.bodies[1] = (math.pi / 36, [])
+    m.bodies[2] = (math.pi / 36, [])
+    o, c2 = [0.0, 0.0, 0.0], [h, h, h]
+    cos_psi = math.cos(math.radians(psi_deg))
+    r = rho * h
+    W = [h, h / 2, 0.0]
+    c_mid, Q, R = [h / 2] * 3, [h, h / 4, h / 4], [3 * h / 4, 3 * h / 4, 0.0]
+    O1, O2 = [h, 0.0, 0.0], [h, h, 0.0]
+    pA1, pB2 = [h, h / 2 - r, 0.0], [h, h / 2 + r, 0.0]
+    pJ1 = [h, h / 2 - r / math.sqrt(2), r / math.sqrt(2)]
+    pJ2 = [h - r / math.sqrt(2), h / 2 + r / math.sqrt(2), 0.0]
+    iC, iQ, iR = m.vertex(c_mid, {2, 3, 5}), m.vertex(Q, {3, 4, 5}), m.vertex(R, {1, 2, 5})
+    iO1, iO2 = m.vertex(O1, {1, 3, 4}), m.vertex(O2, {1, 2, 4})
+    iA1, iB2 = m.vertex(pA1, {1, 4}), m.vertex(pB2, {1, 4})
+    iJ1, iJ2 = m.vertex(pJ1, {4, 5}), m.vertex(pJ2, {1, 5})
+    # The pore's curves, arcs about W: grain 1's square rim (x = h), the (111) contact line,
+    # grain 2's square rim (z = 0), and the two mirror traces.
+    rim1 = [iA1] + arc(m, pA1, pJ1, W, r, n, {4}) + [iJ1]
+    line = [iJ1] + arc(m, pJ1, pJ2, W, r, n, {5}) + [iJ2]
+    rim2 = [iB2] + arc(m, pB2, pJ2, W, r, n, {1}) + [iJ2]
+    trace1 = arc(m, pJ2, pA1, W, r, n, {1})          # body 1 on z = 0, J2 -> A1
+    trace2 = arc(m, pJ1, pB2, W, r, n, {4})          # body 2 on x = h, J1 -> B2
+    # The junction lines (straight, on the hexagon edges).
+    junc1 = [iQ] + segment(m, Q, pJ1, n, {4, 5}) + [iJ1]       # (111) | square 1, on x = h
+    junc2 = [iJ2] + segment(m, pJ2, R, n, {1, 5}) + [iR]       # (111) | square 2, on z = 0
+
+    def fan(centre, chain, colour, tension, outward, bodies):
+        # The polygon's two sides through the centre (on the wedge's mirror planes) are the
+        # first and last fan edges, with no vertices of their own.
+        for j in range(len(chain) - 1):
+            m.face(centre, chain[j], chain[j + 1], colour, tension, outward, bodies)
+
+    # (111) GB: C -> Q -> J1 -> (contact line) -> J2 -> R -> C, fanned from C.
+    fan(iC, junc1 + line[1:] + junc2[1:], GB, 2 * cos_psi, o, [(1, 1), (2, -1)])
+    # Grain 1's square GB on x = h: O1 -> A1 -> (rim) -> J1 -> Q -> O1, fanned from O1.
+    fan(iO1, rim1 + junc1[::-1][1:], GB2, cos_psi, o, [(1, 1)])
+    # Grain 2's square GB on z = 0: O2 -> B2 -> (rim) -> J2 -> R -> O2, fanned from O2.
+    fan(iO2, rim2 + junc2[1:], GB2, cos_psi, c2, [(2, 1)])
+    # Body 2's mirror region on x = h: c2 -> Q -> J1 -> (trace) -> B2 -> O2 -> c2, tension 0.
+    ic2 = m.vertex(c2, {2, 3, 4})
+    fan(ic2, junc1 + trace2 + [iB2, iO2], MIRROR, 0.0, c_mid, [(2, 1)])
+    # Pore surfaces (their outward normal, out of the grain, points into the pore).
+    patch(m, rim1 + line[1:] + trace1, W, r, rings, FREE1, 1.0, [(1, 1)], W, toward=True)
+    patch(m, rim2 + line[::-1][1:] + trace2, W, r, rings, FREE2, 1.0, [(2, 1)], W, toward=True)
+    return m
+
+
 BUILDERS = {("sc", "open_pores"): build_sc_open, ("sc", "closed_pores"): build_sc_closed,
-            ("bcc", "open_pores"): build_bcc}
+            ("bcc", "open_pores"): build_bcc, ("bcc", "closed_pores"): build_bcc_closed}

@@ -33,10 +33,14 @@ CONVERGED = 1e-6     # re-minimising after the +-delta excursions changes E by l
 COLUMNS = ["lattice", "Z", "psi_deg", "s", "branch", "X", "Fhat", "Fhat_force_balance",
            "Fhat_energy", "rel_disagreement", "trusted", "f_lattice", "f_bcc",
            "refine", "vertices", "energy_grain", "energy_rechange", "topology_ok", "schedule",
-           "evolver", "generated"]
+           "evolver", "generated", "X_second", "Fhat_first", "Fhat_second"]
 # energy_grain: the interfacial energy of one grain (its free surface and its half of each GB) in
 # units of gamma_s R^2. Where both sc branches exist at one s, the lower energy is the equilibrium:
 # the crossing of the two is the pinch-off (SURFACES-METHOD.md: s = 1.715 at psi = 60).
+# bcc/closed_pores only: X_second = radius of a square (second-neighbour) GB, and the force
+# balance of each GB apart (Fhat_first on the (111) GB, Fhat_second on a square GB); Fhat is then
+# the force per first-neighbour contact that the energy derivative measures, Fhat_first +
+# (sqrt(3)/2) Fhat_second (docs/surfaces.md).
 
 
 def minimise(steps):
@@ -58,7 +62,18 @@ def relax(rounds):
 
 
 def script(mesh, refine, use_newton=None):
-    if mesh.lattice == "bcc":
+    closed_bcc = mesh.lattice == "bcc" and mesh.branch == "closed_pores"
+    if closed_bcc:
+        # Plain gradient steps and equiangulation: the start is near the state, and vertex
+        # averaging (V) drags the junction-line vertices off the hexagon edges' ends.
+        # The last gradient rounds: the symmetric state is approached slowly along the mode that
+        # moves the pore's share between the two grains (at s = 1.80, refinement 2, hessian_seek
+        # stalls with the grains' pressures 5 % apart; 4,000 more steps bring them within 0.3 %).
+        out = ["g 100;"]
+        for _ in range(refine):
+            out += ["r;", "g 500;", "u;", "g 500;"]
+        out += ["u;", "g 2000;", "u;", "g 2000;"]
+    elif mesh.lattice == "bcc":
         out = [relax(60)]
         for _ in range(refine):
             out += ["r;", relax(15)]
@@ -70,9 +85,15 @@ def script(mesh, refine, use_newton=None):
     # converge in 2-3 steps where the hessian_seek rounds crawl (bcc: minutes of CPU per point; sc
     # open at refinement 2: E after the +-delta excursions 7-9e-6 off, 1.2e-6 with Newton; at
     # refinement 3 Newton takes 5 s of CPU per point, docs/surfaces.md).
-    uses_newton = (mesh.lattice == "bcc" or mesh.branch == "open_pores") if use_newton is None else use_newton
+    # bcc closed pores: Newton from the gradient steps' end diverges (the state is reached, but the
+    # +-delta excursions are not); hessian_seek rounds converge in seconds at refinement 2.
+    if use_newton is None:
+        use_newton = (mesh.lattice == "bcc" or mesh.branch == "open_pores") and not closed_bcc
+    uses_newton = use_newton
     settle = newton if uses_newton else minimise
     out += [settle(50), settle(20)]
+    if closed_bcc:  # each excursion needs gradient steps too (the same slow mode)
+        settle = lambda steps: minimise(25 * steps)  # noqa: E731
     body_p = " ".join(f'printf "P{b} %.15g\\n", body[{b}].pressure;' for b in sorted(mesh.bodies))
     out += ['printf "E0 %.15g\\n", total_energy;', body_p,
             'printf "NV %d\\n", vertex_count;',
@@ -149,16 +170,16 @@ def geometry(mesh, verts, faces):
     for colour, a, b, c in faces:
         pa, pb, pc = verts[a], verts[b], verts[c]
         n = em.cross(em.sub(pb, pa), em.sub(pc, pa))
-        if colour == em.GB:
-            key = wall_of(mesh, n)
+        if colour in GB_COLOURS:
+            key = wall_of(mesh, n, colour)
             gb_area[key] = gb_area.get(key, 0.0) + 0.5 * norm(n)
         for e, third in (((a, b), c), ((b, c), a), ((c, a), b)):
             edge_faces.setdefault(tuple(sorted(e)), []).append((colour, third, key_or_none(mesh, colour, n)))
     line = {}      # per contact: list of (length, edge, [(colour, third vertex)])
     junction = {}  # per contact: junction-line length (sc closed pores)
     for e, fl in edge_faces.items():
-        gbs = [f for f in fl if f[0] == em.GB]
-        free = [f for f in fl if f[0] != em.GB]
+        gbs = [f for f in fl if f[0] in GB_COLOURS]
+        free = [f for f in fl if f[0] in (em.FREE1, em.FREE2)]
         length = norm(em.sub(verts[e[0]], verts[e[1]]))
         if gbs and free:
             line.setdefault(gbs[0][2], []).append((length, e, free))
@@ -168,14 +189,17 @@ def geometry(mesh, verts, faces):
     return gb_area, line, junction
 
 
-def wall_of(mesh, n):
+GB_COLOURS = (em.GB, em.GB2)
+
+
+def wall_of(mesh, n, colour=em.GB):
     if mesh.lattice == "bcc":
-        return "gb"
+        return "sq" if colour == em.GB2 else "gb"
     return "xyz"[max(range(3), key=lambda k: abs(n[k]))]
 
 
 def key_or_none(mesh, colour, n):
-    return wall_of(mesh, n) if colour == em.GB else None
+    return wall_of(mesh, n, colour) if colour in GB_COLOURS else None
 
 
 def force_balance(mesh, vals, verts, gb_area, line, junction):
@@ -189,7 +213,7 @@ def force_balance(mesh, vals, verts, gb_area, line, junction):
             L = 4 * sum(l for l, _, _ in line.get(w, []))
             J = 4 * junction.get(w, 0.0)
             out.append(-vals["P1"] * A + L * math.sin(psi) + math.cos(psi) * J)
-        return sum(out) / 3, 4 * sum(gb_area.values()) / 3
+        return sum(out) / 3, 4 * sum(gb_area.values()) / 3, {}
     # bcc: the flat GB is shared by two grains that meet it at psi1 != psi2; cos psi1 + cos psi2 =
     # 2 cos psi holds exactly, so only their measured difference enters (the mesh bias cancels).
     A = mesh.copies * gb_area["gb"]
@@ -214,7 +238,28 @@ def force_balance(mesh, vals, verts, gb_area, line, junction):
         m = math.acos(min(1.0, math.cos(psi) / math.cos(half)))
         F += length * math.sin(m) * math.cos(half)
     P = (vals["VP"] - vals["VM"]) / (2 * VOL_STEP * sum(v for v, _ in mesh.bodies.values()))
-    return mesh.copies * F - P * A, A
+    # Closed pores: the (111) GB ends on junction lines with the square GBs (the hexagon edges;
+    # the planes meet at theta = acos(1/sqrt(3))). By virtual work, moving one GB plane by d with
+    # the other fixed moves the junction line by d/sin(theta) in the other plane (that facet
+    # grows) and by d cot(theta) in its own (it shrinks), each at its tension in the cell: the
+    # square facet cos psi (the grain's half), the (111) facet 2 cos psi (the whole GB). With
+    # perpendicular planes this is the sc closed-pore term cos psi * J.
+    J = junction.get("gb", 0.0)
+    grow, shrink = math.sqrt(3 / 2), math.sqrt(1 / 2)  # 1/sin(theta), cot(theta)
+    F1 = mesh.copies * (F + (grow - 2 * shrink) * math.cos(psi) * J) - P * A
+    if mesh.branch == "open_pores":
+        return F1, A, {}
+    # The square GBs: each grain meets its mirror image, so at the angle psi (as sc open). The
+    # wedge holds a 45-degree sector (1/8) of two of them, grain 1's and grain 2's (average).
+    A2 = 4 * gb_area.get("sq", 0.0)
+    L2 = 4 * sum(length for length, _, _ in line.get("sq", []))
+    J2 = 4 * junction.get("sq", 0.0)
+    F2 = -P * A2 + L2 * math.sin(psi) + (2 * grow - shrink) * math.cos(psi) * J2
+    # Per (111) GB of the cube: one (111) GB and 3/4 of a square GB, whose distance 2s/sqrt(3)
+    # changes by 2/sqrt(3) per unit s: dE/ds = F1 + (sqrt(3)/2) F2.
+    return (F1 + math.sqrt(3) / 2 * F2, A,
+            {"X_second": f"{math.sqrt(A2 / math.pi):.5f}", "Fhat_first": f"{F1:.5f}",
+             "Fhat_second": f"{F2:.5f}"})
 
 
 def topology_ok(mesh, verts, faces):
@@ -222,6 +267,17 @@ def topology_ok(mesh, verts, faces):
     h = mesh.s / 2 if mesh.lattice == "sc" else mesh.s / math.sqrt(3)
     tol = 1e-6
     gb_v = {v for colour, *vs in faces if colour == em.GB for v in vs}
+    if mesh.lattice == "bcc" and mesh.branch == "closed_pores":
+        # The pore exists and stays in its corner of the wedge: both junction lines have length
+        # (J1 off Q, J2 off R: the pore does not reach the planes y = z, x = y), the pore surfaces
+        # stay off those planes and on their grains' sides of x = h (grain 1) and z = 0 (grain 2).
+        free1 = {v for colour, *vs in faces if colour == em.FREE1 for v in vs}
+        free2 = {v for colour, *vs in faces if colour == em.FREE2 for v in vs}
+        _, line, junction = geometry(mesh, verts, faces)
+        lo = 1e-4 * h
+        return (junction.get("gb", 0.0) > 0.05 * h and line.get("gb") and line.get("sq") and
+                all(verts[v][1] - verts[v][2] > lo and verts[v][0] - verts[v][1] > lo for v in free1 | free2) and
+                all(verts[v][0] < h + lo for v in free1) and all(verts[v][2] > -lo for v in free2))
     if mesh.lattice == "bcc":
         # Open pores: the contact stays inside the hexagon (off the wedge's faces z = 0, x = h),
         # and neither grain reaches the face where its second neighbour's mirror image begins
@@ -273,7 +329,7 @@ def measure(mesh, parsed, refine, schedule):
                    trusted=0, energy_rechange="", topology_ok=0)
         return row
     gb_area, line, junction = geometry(mesh, verts, faces)
-    F_fb, A = force_balance(mesh, vals, verts, gb_area, line, junction)
+    F_fb, A, extra = force_balance(mesh, vals, verts, gb_area, line, junction)
     # Energy per contact: sc E_grain = 8 E_octant over 6 half contacts; bcc one GB per cube of
     # mesh.copies wedges.
     per = 8 / 3 if lattice == "sc" else mesh.copies
@@ -290,7 +346,7 @@ def measure(mesh, parsed, refine, schedule):
                Fhat_force_balance=f"{F_fb:.5f}", Fhat_energy=f"{F_E:.5f}",
                rel_disagreement=f"{dis:.5f}", trusted=int(trusted),
                energy_rechange=f"{rechange:.2e}",
-               topology_ok=int(topo))
+               topology_ok=int(topo), **extra)
     return row
 
 
@@ -303,7 +359,8 @@ def grid(lo, hi, step):
 # points so that other angles find their own ends (rows outside a branch's topology are kept,
 # untrusted, as in psi60.csv).
 DEFAULT_GRID = {("sc", "closed_pores"): (1.65, 1.75), ("sc", "open_pores"): (1.70, 2.05),
-                ("bcc", "open_pores"): (1.79, 2.06)}
+                ("bcc", "closed_pores"): (1.76, 1.82), ("bcc", "open_pores"): (1.79, 2.06)}
+BRANCH_ORDER = {k: i for i, k in enumerate(DEFAULT_GRID)}
 
 
 def table(psi, refine, jobs, points=None, step=0.01, out=None):
@@ -313,7 +370,7 @@ def table(psi, refine, jobs, points=None, step=0.01, out=None):
         tasks += [(key[0], key[1], s, psi, refine) for s in ss]
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%MZ")
     version = evolver_version()
-    order = {("sc", "closed_pores"): 0, ("sc", "open_pores"): 1, ("bcc", "open_pores"): 2}
+    order = BRANCH_ORDER
     rows = []
     with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as ex:
         for r in ex.map(compute_point_args, tasks):
@@ -425,8 +482,9 @@ def main(argv):
     a = ap.parse_args(argv)
     if a.cmd == "point":
         row = compute_point(a.lattice, a.branch, a.s, a.psi, a.refine)
-        print(",".join(COLUMNS[:-2]))
-        print(",".join(str(row.get(k, "")) for k in COLUMNS[:-2]))
+        cols = [c for c in COLUMNS if c not in ("evolver", "generated")]
+        print(",".join(cols))
+        print(",".join(str(row.get(k, "")) for k in cols))
         return 0
     if a.cmd == "table":
         if not (0 < a.psi < 90):
@@ -481,7 +539,7 @@ def main(argv):
         if len({r["psi_deg"] for r in rows}) > 1:
             raise SystemExit("merge: the inputs are for different angles: " +
                              ", ".join(sorted({r["psi_deg"] for r in rows})))
-        order = {("sc", "closed_pores"): 0, ("sc", "open_pores"): 1, ("bcc", "open_pores"): 2}
+        order = BRANCH_ORDER
         rows.sort(key=lambda r: (order[(r["lattice"], r["branch"])], float(r["s"])))
         write_csv(rows, a.out)
         print(f"wrote {len(rows)} rows to {a.out}")

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Coarse, fast check of the generator (CTest: surfaces.coarse_psi60): two sc cells at refinement 2
-and the bcc wedge at refinement 1 against the shipped psi60.csv (refinement 4). About 20 s of CPU."""
+and the bcc wedge at refinement 1 against the shipped psi60.csv (refinement 4), and two bcc
+closed-pore cells at refinement 1 against refinement 3. About 30 s of CPU."""
 import os
 import shutil
 import sys
@@ -12,6 +13,9 @@ sys.path.insert(0, HERE)
 import surfaces  # noqa: E402
 
 SHIPPED = os.path.join(HERE, "..", "..", "solver", "data", "psi60.csv")
+RESULTS = os.path.join(HERE, "..", "..", "results", "surfaces")
+CLOSED_R3 = os.path.join(RESULTS, "psi60-bcc-closed-r3.csv")
+OPEN_END_R3 = os.path.join(RESULTS, "psi60-bcc-end-r3.csv")
 # The issue's acceptance bound for a regenerated table; sc refinement 2 is within 0.06 % (1.90) and
 # 0.02 % (1.69) of the shipped values, bcc refinement 1 at 1.82 within 0.04 % (docs/surfaces.md).
 TOL = 0.003
@@ -45,6 +49,27 @@ class CoarsePsi60(unittest.TestCase):
     def test_bcc_end_of_branch(self):
         # s = 1.82: the last trusted bcc row, where F_hat is steepest (the hardest point).
         self.check("bcc", "open_pores", 1.82, refine=1)
+
+    def test_bcc_closed_pores(self):
+        # Past the open branch: the (111) GB fills its hexagon and meets the square GBs on its
+        # edges, the pore sits at the cell vertex. Refinement 1 against refinement 3
+        # (results/surfaces/psi60-bcc-closed-r3.csv, docs/surfaces.md): X converges fast, the force
+        # balance (with the junction terms) must agree with the energy derivative as on trusted
+        # rows, and the pressures of the two grains (symmetric by construction) must agree.
+        row = surfaces.compute_point("bcc", "closed_pores", 1.79, 60.0, 1)
+        ref = {r["s"]: r for r in surfaces.read_csv(CLOSED_R3)}["1.7900"]
+        self.assertEqual(row["topology_ok"], 1, row)
+        self.assertLess(float(row["rel_disagreement"]), surfaces.AGREE, row)
+        self.assertLess(abs(float(row["X"]) / float(ref["X"]) - 1), TOL, (row["X"], ref["X"]))
+        self.assertLess(abs(float(row["Fhat_energy"]) / float(ref["Fhat_energy"]) - 1), 0.01,
+                        (row["Fhat_energy"], ref["Fhat_energy"]))
+
+    def test_bcc_closed_pores_are_the_equilibrium_at_1_80(self):
+        # The closed-pore state's energy lies below the open branch's (refinement 3, 9.2255 per
+        # grain) at s = 1.80: by 0.16 at refinement 3, against 0.005 between refinements 1 and 3.
+        row = surfaces.compute_point("bcc", "closed_pores", 1.80, 60.0, 1)
+        open_r3 = {r["s"]: r for r in surfaces.read_csv(OPEN_END_R3)}["1.8000"]
+        self.assertLess(float(row["energy_grain"]), float(open_r3["energy_grain"]) - 0.1)
 
     def test_compare_matches_rows_by_s(self):
         rows = [dict(r) for r in surfaces.read_csv(SHIPPED)]
