@@ -66,7 +66,7 @@ TEST(EquilibriumTables, InterpolantPassesThroughTrustedRows) {
     EXPECT_FALSE(p.out_of_range);
     ++checked;
   }
-  EXPECT_EQ(checked, 70);  // trusted rows in psi60.csv
+  EXPECT_EQ(checked, 73);  // trusted rows in psi60.csv
 }
 
 TEST(EquilibriumTables, ScJumpIsKeptAndUntrustedGapIsFlagged) {
@@ -79,8 +79,14 @@ TEST(EquilibriumTables, ScJumpIsKeptAndUntrustedGapIsFlagged) {
   EXPECT_TRUE(below.out_of_range);
   EXPECT_TRUE(above.out_of_range);
   EXPECT_FALSE(t.sc(1.745).out_of_range);
-  EXPECT_FALSE(t.bcc(1.805).out_of_range);  // bcc trusted from 1.80 (psi60-README.md)
-  EXPECT_TRUE(t.bcc(1.795).out_of_range);
+  // bcc: closed pores trusted on [1.78, 1.795], open pores from 1.81, the jump at 1.805
+  // (psi60-README.md); the gap and below 1.78 are extrapolated.
+  EXPECT_NEAR(t.bcc.s_jump, 1.805, 1e-12);
+  EXPECT_FALSE(t.bcc(1.79).out_of_range);
+  EXPECT_FALSE(t.bcc(1.815).out_of_range);
+  EXPECT_TRUE(t.bcc(1.80).out_of_range);
+  EXPECT_TRUE(t.bcc(1.775).out_of_range);
+  EXPECT_GT(t.bcc(t.bcc.s_jump - 1e-9).Fhat, 2 * t.bcc(t.bcc.s_jump).Fhat);  // closed 9.2 against open 3.9
   EXPECT_TRUE(t.sc(2.05).out_of_range);
 }
 
@@ -215,21 +221,21 @@ TEST(ContactLaw, HoldForceKeepsTheEndForceAndTheLinearNeck) {
   const ContactLaw linear = ContactLaw::at(m, o, t, 1500, 8);
   o.table_extrapolation = TableExtrapolation::hold_force;
   const ContactLaw hold = ContactLaw::at(m, o, t, 1500, 8);
-  const double R = 75e-9, lo = t.bcc.branches[0].lo(), hi = t.bcc.branches[0].hi();
+  const double R = 75e-9, lo = t.bcc.branches.front().lo(), hi = t.bcc.branches.back().hi();
   auto fhat = [&](const ContactLaw& law, double s) {
     return law.evaluate(R, R, s * R, 8, 8).sintering_force_N / (m.surface_energy_J_m2 * R);
   };
-  for (double s : {lo, 1.9, 2.0, hi}) {
+  for (double s : {lo, 1.79, 1.9, 2.0, hi}) {
     EXPECT_EQ(fhat(hold, s), fhat(linear, s)) << "s " << s;
     EXPECT_EQ(hold.evaluate(R, R, s * R, 8, 8).neck_ratio, linear.evaluate(R, R, s * R, 8, 8).neck_ratio);
   }
-  for (double s : {1.79, 1.7, 1.6, 1.2}) {
+  for (double s : {1.77, 1.7, 1.6, 1.2}) {
     const auto c = hold.evaluate(R, R, s * R, 8, 8);
     EXPECT_NEAR(fhat(hold, s), fhat(linear, lo), 1e-12 * fhat(linear, lo)) << "s " << s;
     EXPECT_EQ(c.neck_ratio, linear.evaluate(R, R, s * R, 8, 8).neck_ratio) << "s " << s;
     EXPECT_TRUE(c.out_of_range);
   }
-  EXPECT_GT(fhat(linear, 1.7), 1.5 * fhat(hold, 1.7));  // the default's steep rise (5.9 against 3.5)
+  EXPECT_GT(fhat(linear, 1.7), 1.5 * fhat(hold, 1.7));  // the default's steep rise (20.8 against 11.2)
   EXPECT_NEAR(fhat(hold, 2.1), fhat(linear, hi), 1e-12 * fhat(linear, hi));
 }
 

@@ -55,9 +55,10 @@ TEST(OutOfRangeClasses, AddUpToTheRunsTotal) {
     EXPECT_GT(c.held, 0);
     EXPECT_GT(c.below_bcc, 0);
     if (variant == ModelVariant::constant_z8) {
-      // Z = 8 reads bcc alone: neither sc's range nor its gap can count.
+      // Z = 8 reads bcc alone: sc's range cannot count; `other` is then bcc's gap between its
+      // closed- and open-pore branches (psi60: 1.795 to 1.81).
       EXPECT_EQ(c.below_sc, 0);
-      EXPECT_EQ(c.other, 0);
+      EXPECT_GT(c.other, 0);
     } else {
       EXPECT_GT(c.below_sc, 0);
     }

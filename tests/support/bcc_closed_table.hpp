@@ -1,7 +1,7 @@
 #pragma once
-// The shipped psi60 table with three made-up bcc closed-pore rows below its first bcc row (1.79):
-// the loader then gives bcc two branches switched at bcc_jump = (1.785 + 1.79) / 2 = 1.7875, as
-// it does sc. The rows' values are arbitrary (not surfaces); tests read them back.
+// The shipped psi60 table with its bcc closed-pore rows replaced by three made-up ones below its
+// first open-pore row (1.81): bcc's two branches then switch at (1.785 + 1.81) / 2 = 1.7975. The
+// rows' values are arbitrary (not surfaces); tests read them back.
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -15,12 +15,13 @@ struct BccClosedRow {
   double s, X, F;
 };
 inline constexpr BccClosedRow kBccClosedRows[] = {{1.765, 0.62, 11.5}, {1.775, 0.59, 11.2}, {1.785, 0.57, 10.2}};
-inline constexpr double kBccClosedJump = 1.7875;
+inline constexpr double kBccClosedJump = 1.7975;
 
 inline std::string table_with_bcc_closed_rows(const TempDir& dir) {
   std::ifstream in(shipped_table_path(60));
   std::stringstream text;
-  text << in.rdbuf();
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("bcc,8,60.0,", 0) != 0 || line.find(",closed_pores,") == std::string::npos) text << line << "\n";
   for (const auto& r : kBccClosedRows)
     text << "bcc,8,60.0," << r.s << ",closed_pores," << r.X << "," << r.F << ",,,,1,,\n";
   const std::string path = dir.file("psi60-bcc-closed.csv");

@@ -89,7 +89,7 @@ class CoarsePsi60(unittest.TestCase):
             os.remove(out)
             with self.assertRaises(SystemExit) as e:
                 surfaces.main(["merge", a, SHIPPED, "--out", out])
-            self.assertIn("bcc/open_pores/1.7900 is in both", str(e.exception))
+            self.assertIn("bcc/closed_pores/1.7700 is in both", str(e.exception))
             self.assertFalse(os.path.exists(out))
 
 
