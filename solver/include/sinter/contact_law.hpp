@@ -73,7 +73,7 @@ struct OutOfRangeClasses {
   long below_sc = 0;    // sc weighted (w != 1), s below sc's lowest trusted s: data could exist
   long below_bcc = 0;   // bcc weighted (w != 0), s below bcc's lowest trusted s: data could exist
   long above = 0;       // s above the highest trusted s of a table with nonzero weight
-  long other = 0;       // the rest: sc's pinch-off gap, NaN s
+  long other = 0;       // the rest: a lattice's gap between its closed and open branches, NaN s
   // The classes in this order under these names (the store's columns and the worker's keys are
   // "oor_" + name).
   static constexpr std::array<const char*, 6> kNames{"held", "no_lattice", "below_sc", "below_bcc", "above", "other"};
