@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Equilibrium pore surfaces of equal grains by Surface Evolver: X(s), F_hat(s) for the sc (Z = 6)
-open- and closed-pore branches and the bcc (Z = 8) branch at a half dihedral angle psi.
+and bcc (Z = 8) open- and closed-pore branches at a half dihedral angle psi.
 
     python3 tools/surfaces/surfaces.py table --psi 60 --out solver/data/psi60.csv [--refine 4] [--jobs 2]
     python3 tools/surfaces/surfaces.py point --lattice bcc --s 1.9 --psi 60 [--refine 3]
