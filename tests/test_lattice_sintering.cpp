@@ -22,6 +22,7 @@ struct LatticeCase {
   double stop_density;
   StepControl control;
   double psi_deg = 60;  // selects the shipped table (solver/data/psi<angle>.csv)
+  double step = 0;      // > 0: the error tolerance (error) or the step strain (strain) instead of 3e-4 / 1e-3
 };
 
 class LatticeSintering : public ::testing::TestWithParam<LatticeCase> {};
@@ -36,6 +37,8 @@ TEST_P(LatticeSintering, FollowsOneContactOde) {
   p.quasi_static.integrator = Integrator::heun;
   p.quasi_static.step_control = lc.control;
   p.quasi_static.max_step_strain = 1e-3;  // the strain case's step
+  if (lc.step > 0 && lc.control == StepControl::error) p.quasi_static.error_tolerance = lc.step;
+  if (lc.step > 0 && lc.control == StepControl::strain) p.quasi_static.max_step_strain = lc.step;
   p.output.every_density = 0.01;
   Simulation sim(c, p);
   while (sim.step()) {
@@ -77,6 +80,15 @@ INSTANTIATE_TEST_SUITE_P(Lattices, LatticeSintering,
                                            LatticeCase{"bcc", true, 8, 0.88, StepControl::strain},
                                            LatticeCase{"sc_error_control", false, 6, 0.78, StepControl::error},
                                            LatticeCase{"bcc_error_control", true, 8, 0.88, StepControl::error},
+                                           // psi60 bcc through its pore closure: the force jumps
+                                           // at s = 1.805 (density 0.921) onto the closed-pore
+                                           // branch; stop at 0.945 (s = 1.792, trusted). Crossing
+                                           // the jump costs accuracy: at the defaults (error 3e-4,
+                                           // strain 1e-3) 1.3e-4 and 3.7e-4 relative in s, so these
+                                           // cases take error 1e-4 and strain 1e-4 (8.7e-5, 2.7e-5).
+                                           LatticeCase{"bcc_closed_pores", true, 8, 0.945, StepControl::strain, 60, 1e-4},
+                                           LatticeCase{"bcc_closed_pores_error_control", true, 8, 0.945,
+                                                       StepControl::error, 60, 1e-4},
                                            // Other shipped angles: stop inside each table's trusted
                                            // range (sc open from s = 1.77, density 0.755, at both;
                                            // bcc from 1.79 / 1.83, density 0.949 / 0.888).
