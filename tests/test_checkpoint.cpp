@@ -9,6 +9,7 @@
 
 #include "sinter/binary_io.hpp"
 #include "sinter/simulation.hpp"
+#include "support/out_of_range_counts.hpp"
 #include "support/lattices.hpp"
 #include "support/temp_dir.hpp"
 
@@ -29,12 +30,6 @@ SimulationParams params() {
   p.sort_every_rebuilds = 2;
   p.output.every_time_s = 5;
   return p;
-}
-
-// The out-of-range counters, the total first (the checkpoint carries both).
-std::array<long, 7> classes(const Summary& s) {
-  const OutOfRangeClasses& c = s.out_of_range_classes;
-  return {c.total(), c.held, c.no_lattice, c.below_sc, c.below_bcc, c.above, c.other};
 }
 
 void expect_same_state(const Simulation& a, const Simulation& b) {
@@ -73,11 +68,11 @@ void check_bitwise_continuation(const SimulationParams& p, const std::string& pa
   for (int k = 0; k < checkpoint_step; ++k) first.step();
   first.save_checkpoint(path);
   Simulation resumed = Simulation::restore(path, p);
-  EXPECT_EQ(classes(resumed.summary()), classes(first.summary()));  // restored as saved
+  EXPECT_EQ(test::total_and_classes(resumed.summary()), test::total_and_classes(first.summary()));  // restored as saved
   resumed.run({});
   expect_same_state(straight, resumed);
   EXPECT_EQ(straight.summary().cg_iterations_total, resumed.summary().cg_iterations_total);
-  EXPECT_EQ(classes(straight.summary()), classes(resumed.summary()));
+  EXPECT_EQ(test::total_and_classes(straight.summary()), test::total_and_classes(resumed.summary()));
   EXPECT_EQ(straight.summary().out_of_range_fraction, resumed.summary().out_of_range_fraction);
   EXPECT_EQ(straight.summary().factorizations, resumed.summary().factorizations);
   // The interrupted object itself continues identically too (saving has no side effects).

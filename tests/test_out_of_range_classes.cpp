@@ -8,6 +8,7 @@
 
 #include "sinter/packing_generator.hpp"
 #include "sinter/simulation.hpp"
+#include "support/out_of_range_counts.hpp"
 #include "support/temp_dir.hpp"
 
 using namespace sinter;
@@ -35,11 +36,6 @@ Summary run_to(double density, ModelVariant variant) {
   // The last sample's cumulative fraction is the summary's (the classes cover the same evaluations).
   EXPECT_EQ(s.samples().back().out_of_range_fraction, s.summary().out_of_range_fraction);
   return s.summary();
-}
-
-std::array<long, 7> classes(const Summary& s) {
-  const OutOfRangeClasses& c = s.out_of_range_classes;
-  return {c.total(), c.held, c.no_lattice, c.below_sc, c.below_bcc, c.above, c.other};
 }
 
 }  // namespace
@@ -75,12 +71,12 @@ TEST(OutOfRangeClasses, SurviveACheckpoint) {
   straight.run({});
   Simulation first(packing(), p);
   while (first.summary().final_density < 0.78) ASSERT_TRUE(first.step());
-  const std::array<long, 7> saved = classes(first.summary());
+  const auto saved = test::total_and_classes(first.summary());
   for (int k : {0, 1, 2, 3, 4, 6}) EXPECT_GT(saved[k], 0) << "class " << k;
-  EXPECT_LT(saved[0], classes(straight.summary())[0]);  // more to come after the checkpoint
+  EXPECT_LT(saved[0], test::total_and_classes(straight.summary())[0]);  // more to come after the checkpoint
   first.save_checkpoint(path);
   Simulation resumed = Simulation::restore(path, p);
-  EXPECT_EQ(classes(resumed.summary()), saved);
+  EXPECT_EQ(test::total_and_classes(resumed.summary()), saved);
   resumed.run({});
-  EXPECT_EQ(classes(resumed.summary()), classes(straight.summary()));
+  EXPECT_EQ(test::total_and_classes(resumed.summary()), test::total_and_classes(straight.summary()));
 }

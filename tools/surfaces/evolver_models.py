@@ -227,6 +227,22 @@ def shared_vertex(mesh, p, cons):
     return mesh.vertex(p, cons)
 
 
+def bcc_wedge_cell(m, x_h_content):
+    """The wedge's planes (1: z = 0, 2: x = y, 3: y = z, 4: x = h, 5: the (111) GB plane) and its
+    two bodies of 1/48 grain each; volumes by symmetric_content, with the edge integral on x = h
+    for body 2's mirror region there when `x_h_content` (else facets close that region)."""
+    m.copies = 6  # wedges per cube (one whole GB)
+    m.header = ["symmetric_content"]
+    m.constraints[1] = ("z = 0", None)
+    m.constraints[2] = ("x - y = 0", None)
+    m.constraints[3] = ("y - z = 0", None)
+    m.constraints[4] = ("x = ss/sqrt(3)", ("0", "(ss/sqrt(3))/6*(z - ss/sqrt(3))",
+                                           "-(ss/sqrt(3))/6*(y - ss/sqrt(3))") if x_h_content else None)
+    m.constraints[5] = ("x + y + z = ss*sqrt(3)/2", None)
+    m.bodies[1] = (math.pi / 36, [])
+    m.bodies[2] = (math.pi / 36, [])
+
+
 def build_bcc(s, psi_deg, n=3, rings=3):
     """1/48 of the two-grain cube: the wedge 0 <= z <= y <= x <= h (h = s/sqrt(3)), bounded by four
     mirror planes of bcc (z = 0, x = y, y = z, x = h). It holds 1/48 of the grain at the origin
@@ -234,22 +250,13 @@ def build_bcc(s, psi_deg, n=3, rings=3):
     shared flat GB on x + y + z = 3h/2. The (111) bond axis is the edge x = y = z, so the contact
     cannot slide off it (in the whole cube that mode is a saddle direction: docs/surfaces.md)."""
     m = Mesh("bcc", "open_pores", s, psi_deg)
-    m.copies = 6  # wedges per cube (one whole GB)
     h = s / math.sqrt(3)
     # symmetric_content: body volume = (1/3) of the flux of the position through its facets. The
     # planes z = 0, x = y, y = z pass through the origin and add nothing; body 2's region on
-    # x = h adds (h/3) * its area, supplied by the edge integral below (the field is radial about
-    # the corner (h, h, h), so the two plane edges through that corner, which are no mesh edges,
-    # add nothing either).
-    m.header = ["symmetric_content"]
-    m.constraints[1] = ("z = 0", None)
-    m.constraints[2] = ("x - y = 0", None)
-    m.constraints[3] = ("y - z = 0", None)
-    m.constraints[4] = ("x = ss/sqrt(3)", ("0", "(ss/sqrt(3))/6*(z - ss/sqrt(3))",
-                                           "-(ss/sqrt(3))/6*(y - ss/sqrt(3))"))
-    m.constraints[5] = ("x + y + z = ss*sqrt(3)/2", None)
-    m.bodies[1] = (math.pi / 36, [])
-    m.bodies[2] = (math.pi / 36, [])
+    # x = h adds (h/3) * its area, supplied by the edge integral on x = h (the field is radial
+    # about the corner (h, h, h), so the two plane edges through that corner, which are no mesh
+    # edges, add nothing either).
+    bcc_wedge_cell(m, x_h_content=True)
     a, r0 = start_sphere(s / 2)
     o, c2 = [0.0, 0.0, 0.0], [h, h, h]
     c_mid = [h / 2] * 3
@@ -302,16 +309,8 @@ def build_bcc_closed(s, psi_deg, n=3, rings=3, rho=0.25):
     is its facets' flux and no constraint needs a content integral (an edge integral on x = h
     would also act on grain 1's square GB edges there)."""
     m = Mesh("bcc", "closed_pores", s, psi_deg)
-    m.copies = 6
     h = s / math.sqrt(3)
-    m.header = ["symmetric_content"]
-    m.constraints[1] = ("z = 0", None)
-    m.constraints[2] = ("x - y = 0", None)
-    m.constraints[3] = ("y - z = 0", None)
-    m.constraints[4] = ("x = ss/sqrt(3)", None)
-    m.constraints[5] = ("x + y + z = ss*sqrt(3)/2", None)
-    m.bodies[1] = (math.pi / 36, [])
-    m.bodies[2] = (math.pi / 36, [])
+    bcc_wedge_cell(m, x_h_content=False)
     o, c2 = [0.0, 0.0, 0.0], [h, h, h]
     cos_psi = math.cos(math.radians(psi_deg))
     r = rho * h

@@ -89,8 +89,7 @@ def script(mesh, refine, use_newton=None):
     # +-delta excursions are not); hessian_seek rounds converge in seconds at refinement 2.
     if use_newton is None:
         use_newton = (mesh.lattice == "bcc" or mesh.branch == "open_pores") and not closed_bcc
-    uses_newton = use_newton
-    settle = newton if uses_newton else minimise
+    settle = newton if use_newton else minimise
     out += [settle(50), settle(20)]
     if closed_bcc:  # each excursion needs gradient steps too (the same slow mode)
         settle = lambda steps: minimise(25 * steps)  # noqa: E731
@@ -104,7 +103,7 @@ def script(mesh, refine, use_newton=None):
     # Newton: each excursion starts from the minimum at s (Newton from s + delta straight to
     # s - delta can diverge).
     for tag, val in (("EP", f"{s0} + {DELTA}"), ("EM", f"{s0} - {DELTA}"), ("EB", s0)):
-        back = [f"ss := {s0};", settle(20)] if tag == "EP" and uses_newton else []
+        back = [f"ss := {s0};", settle(20)] if tag == "EP" and use_newton else []
         out += [f"ss := {val};", settle(20), f'printf "{tag} %.15g\\n", total_energy;'] + back
     if mesh.lattice == "bcc":
         # The pressure as dE/dV with both volumes changed by +-VOL_STEP (relative): independent

@@ -22,9 +22,10 @@ enum class TangentialLaw { martin, scaled_normal };
 enum class ModelVariant { variable_z, constant_z8 };
 // Outside a table branch's trusted range: X and Fhat linear with the end slopes (default), or
 // hold_force: Fhat held at its value at the trusted end, X still linear (the neck keeps growing
-// with the overlap). Almost every such evaluation lies below the bcc branch's end (s < 1.80),
-// past which the open-pore bcc cell does not exist and no isolated-contact data can; the two
-// show how much the results rest on the choice (docs/model-choices.md, results/extrapolation/).
+// with the overlap). Most such evaluations lie below the bcc table's low end (psi60: its
+// closed-pore branch, trusted from s = 1.78; the lattice is fully dense at 1.759), where no
+// lattice data can exist; the two show how much the results rest on the choice
+// (docs/model-choices.md, results/extrapolation/).
 enum class TableExtrapolation { linear, hold_force };
 
 struct ModelOptions {
