@@ -20,6 +20,7 @@ struct LawOptions {
   int points = 231;
   double psi_deg = 60;
   std::string extrapolation = "linear";  // model.table_extrapolation, read by the params reader
+  std::string branch_switch = "ramp";    // model.branch_switch
 };
 
 void run_law(const LawOptions& o) {
@@ -31,7 +32,8 @@ void run_law(const LawOptions& o) {
   m.dihedral_psi_deg = o.psi_deg;
   // pair_mean with z_i = z_j = Z: the law's Z is Z itself
   const ModelOptions opt = campaign::simulation_params_from_json(
-      {{"model", {{"table_extrapolation", o.extrapolation}}}}, "sinter law --extrapolation").model;
+      {{"model", {{"table_extrapolation", o.extrapolation}, {"branch_switch", o.branch_switch}}}},
+      "sinter law --extrapolation/--branch-switch").model;
   const auto& tables = shipped_equilibrium_surfaces(o.psi_deg);
   const ContactLaw law = ContactLaw::at(m, opt, tables, 1500, 6);
   const double R = 1;  // X and Fhat are dimensionless; any radius gives the same numbers
@@ -57,6 +59,7 @@ void register_law(CLI::App& app) {
   c->add_option("--points", o->points, "Points per Z");
   c->add_option("--psi", o->psi_deg, "Half dihedral angle in degrees (a shipped table)");
   c->add_option("--extrapolation", o->extrapolation, "Outside the trusted ranges: linear or hold_force");
+  c->add_option("--branch-switch", o->branch_switch, "Between closed- and open-pore branches: ramp or jump");
   c->callback([o] { run_law(*o); });
 }
 

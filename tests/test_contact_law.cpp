@@ -69,24 +69,45 @@ TEST(EquilibriumTables, InterpolantPassesThroughTrustedRows) {
   EXPECT_EQ(checked, 73);  // trusted rows in psi60.csv
 }
 
-TEST(EquilibriumTables, ScJumpIsKeptAndUntrustedGapIsFlagged) {
+TEST(EquilibriumTables, ScSwitchIsSpreadBetweenItsBranchRowsAndTheGapIsFlagged) {
   const auto& t = shipped_equilibrium_surfaces();
-  EXPECT_NEAR(t.sc.s_jump, 1.715, 1e-12);  // between the last closed- and first open-pore rows
-  const SurfacePoint below = t.sc(t.sc.s_jump - 1e-9), above = t.sc(t.sc.s_jump);
-  // The physical jump the data README states: "from about 3.45 to about 4.98" (within 3 %).
+  // Between the last closed- and the first open-pore row of the data, trusted or not.
+  EXPECT_EQ(t.sc.switch_lo, 1.71);
+  EXPECT_EQ(t.sc.switch_hi, 1.72);
+  EXPECT_NEAR(t.sc.s_jump, 1.715, 1e-12);
+  // model.branch_switch = jump: the physical jump the data README states, "from about 3.45 to
+  // about 4.98" (within 3 %), at s_jump.
+  const SurfacePoint below = t.sc.at(t.sc.s_jump - 1e-9, false), above = t.sc.at(t.sc.s_jump, false);
   EXPECT_NEAR(below.Fhat, 4.98, 0.03 * 4.98);
   EXPECT_NEAR(above.Fhat, 3.45, 0.03 * 3.45);
   EXPECT_TRUE(below.out_of_range);
   EXPECT_TRUE(above.out_of_range);
+  // The ramp (default): each branch's own value at the interval's ends, their mean at its
+  // middle, continuous in between (to rounding), flagged inside.
+  const SurfaceBranch &closed = t.sc.branches[0], &open = t.sc.branches[1];
+  EXPECT_EQ(t.sc(1.71).Fhat, closed(1.71).Fhat);
+  EXPECT_FALSE(t.sc(1.71).out_of_range);  // the closed branch's trusted end
+  EXPECT_NEAR(t.sc(1.72).Fhat, open(1.72).Fhat, 1e-12);
+  EXPECT_NEAR(t.sc(1.715).Fhat, 0.5 * (closed(1.715).Fhat + open(1.715).Fhat), 1e-12);
+  EXPECT_NEAR(t.sc(1.715).X, 0.5 * (closed(1.715).X + open(1.715).X), 1e-12);
+  for (double s : {1.71, 1.7125, 1.715, 1.72}) {
+    EXPECT_NEAR(t.sc(s + 1e-9).Fhat, t.sc(s - 1e-9).Fhat, 1e-5) << s;  // slope ~150 in the ramp
+    if (s > 1.71) EXPECT_TRUE(t.sc(s).out_of_range) << s;
+  }
   EXPECT_FALSE(t.sc(1.745).out_of_range);
   // bcc: closed pores trusted on [1.78, 1.795], open pores from 1.81, the jump at 1.805
   // (psi60-README.md); the gap and below 1.78 are extrapolated.
   EXPECT_NEAR(t.bcc.s_jump, 1.805, 1e-12);
+  EXPECT_EQ(t.bcc.switch_lo, 1.80);
+  EXPECT_EQ(t.bcc.switch_hi, 1.81);
   EXPECT_FALSE(t.bcc(1.79).out_of_range);
   EXPECT_FALSE(t.bcc(1.815).out_of_range);
   EXPECT_TRUE(t.bcc(1.80).out_of_range);
+  EXPECT_TRUE(t.bcc(1.805).out_of_range);
   EXPECT_TRUE(t.bcc(1.775).out_of_range);
-  EXPECT_GT(t.bcc(t.bcc.s_jump - 1e-9).Fhat, 2 * t.bcc(t.bcc.s_jump).Fhat);  // closed 9.2 against open 3.9
+  EXPECT_GT(t.bcc.at(t.bcc.s_jump - 1e-9, false).Fhat, 2 * t.bcc.at(t.bcc.s_jump, false).Fhat);  // closed 9.2, open 3.9
+  EXPECT_EQ(t.bcc(1.80).Fhat, t.bcc.branches[0](1.80).Fhat);
+  EXPECT_NEAR(t.bcc(1.81).Fhat, t.bcc.branches[1](1.81).Fhat, 1e-12);
   EXPECT_TRUE(t.sc(2.05).out_of_range);
 }
 
@@ -102,10 +123,15 @@ TEST(EquilibriumTables, BccClosedPoreBranchIsSwitchedLikeSc) {
   }
   const SurfaceBranch& closed = t.bcc.branches[0];
   const double jump = t.bcc.s_jump;
-  // Each side of the jump reads its own branch, extrapolated and flagged in the gap.
-  EXPECT_EQ(t.bcc(jump - 1e-9).Fhat, closed(jump - 1e-9).Fhat);
-  EXPECT_TRUE(t.bcc(jump - 1e-9).out_of_range);
-  EXPECT_EQ(t.bcc(jump).Fhat, t.bcc.branches[1](jump).Fhat);
+  // As a jump, each side reads its own branch, extrapolated and flagged in the gap; as the ramp,
+  // the branches meet across the interval between their rows.
+  EXPECT_EQ(t.bcc.at(jump - 1e-9, false).Fhat, closed(jump - 1e-9).Fhat);
+  EXPECT_TRUE(t.bcc.at(jump - 1e-9, false).out_of_range);
+  EXPECT_EQ(t.bcc.at(jump, false).Fhat, t.bcc.branches[1](jump).Fhat);
+  EXPECT_TRUE(t.bcc.at(jump, false).out_of_range);
+  EXPECT_EQ(t.bcc(t.bcc.switch_lo).Fhat, closed(t.bcc.switch_lo).Fhat);
+  EXPECT_NEAR(t.bcc(t.bcc.switch_hi).Fhat, t.bcc.branches[1](t.bcc.switch_hi).Fhat, 1e-12);
+  EXPECT_NEAR(t.bcc(jump).Fhat, 0.5 * (closed(jump).Fhat + t.bcc.branches[1](jump).Fhat), 1e-12);
   EXPECT_TRUE(t.bcc(jump).out_of_range);
   EXPECT_EQ(t.bcc(1.85).Fhat, shipped_equilibrium_surfaces().bcc(1.85).Fhat);  // open branch unchanged
   // The law reads the branch at s: constant Z = 8 is bcc alone.

@@ -80,15 +80,17 @@ INSTANTIATE_TEST_SUITE_P(Lattices, LatticeSintering,
                                            LatticeCase{"bcc", true, 8, 0.88, StepControl::strain},
                                            LatticeCase{"sc_error_control", false, 6, 0.78, StepControl::error},
                                            LatticeCase{"bcc_error_control", true, 8, 0.88, StepControl::error},
-                                           // psi60 bcc through its pore closure: the force jumps
-                                           // at s = 1.805 (density 0.921) onto the closed-pore
-                                           // branch; stop at 0.945 (s = 1.792, trusted). Crossing
-                                           // the jump costs accuracy: at the defaults (error 3e-4,
-                                           // strain 1e-3) 1.3e-4 and 3.7e-4 relative in s, so these
-                                           // cases take error 1e-4 and strain 1e-4 (8.7e-5, 2.7e-5).
+                                           // psi60 bcc through its pore closure: the force ramps
+                                           // from the open- to the closed-pore branch over s =
+                                           // 1.81-1.80 (density 0.913-0.929); stop at 0.945
+                                           // (s = 1.792, trusted). The steep switch costs accuracy:
+                                           // at the defaults (error 3e-4, strain 1e-3) 2.7e-4 and
+                                           // 9e-6 relative in s (as a jump: 1.3e-4 and 3.7e-4), so
+                                           // these cases take error 5e-5 and strain 1e-4 (5.5e-5,
+                                           // 6.3e-5).
                                            LatticeCase{"bcc_closed_pores", true, 8, 0.945, StepControl::strain, 60, 1e-4},
                                            LatticeCase{"bcc_closed_pores_error_control", true, 8, 0.945,
-                                                       StepControl::error, 60, 1e-4},
+                                                       StepControl::error, 60, 5e-5},
                                            // Other shipped angles: stop inside each table's trusted
                                            // range (sc open from s = 1.77, density 0.755, at both;
                                            // bcc from 1.79 / 1.83, density 0.949 / 0.888).

@@ -182,6 +182,8 @@ TEST(ParamsJson, OptionalKeysAreWrittenOnlyWhenNotTheDefault) {
        [](const SimulationParams& p) { return p.quasi_static.start_rates == StartRates::predicted; }},
       {"model", "table_extrapolation", "hold_force", "hold",
        [](const SimulationParams& p) { return p.model.table_extrapolation == TableExtrapolation::hold_force; }},
+      {"model", "branch_switch", "jump", "step",
+       [](const SimulationParams& p) { return p.model.branch_switch == BranchSwitch::jump; }},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.key);

@@ -452,7 +452,7 @@ TEST_P(AnyLawKernel, OutOfRangeEvaluationsAreClassified) {
   // copies: vector lanes and the remainder) and all of them together.
   const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, shipped_equilibrium_surfaces(), 1500, 7);
   const SurfaceViews& v = law.views;
-  const double hold = v.sc[0].hold, sc_lo = v.sc[0].lo, closed_hi = v.sc[0].hi, jump = v.s_jump;
+  const double hold = v.sc[0].hold, sc_lo = v.sc[0].lo, closed_hi = v.sc[0].hi, jump = shipped_equilibrium_surfaces().sc.s_jump;
   const double open_lo = v.sc[1].lo, sc_hi = v.sc[1].hi, bcc_lo = v.bcc[0].lo, bcc_hi = v.bcc[1].hi;
   const double sc_full = kScFullDensityS, bcc_full = kBccFullDensityS;
   ASSERT_EQ(hold, v.bcc[0].hold);
@@ -554,8 +554,30 @@ TEST_P(AnyLawKernel, BccClosedPoreBranchIsReadBelowItsJump) {
     EXPECT_EQ(class_counts(sys.out_of_range_classes), want) << "s " << s;
   }
   // The closed branch's own value at a knot (not the open branch's extrapolation).
-  EXPECT_NEAR(law.evaluate(R, R, 1.775 * R, 8, 8).sintering_force_N / (Material{}.surface_energy_J_m2 * R), 11.2,
-              1e-9 * 11.2);
+  const double gamma_R = Material{}.surface_energy_J_m2 * R;
+  EXPECT_NEAR(law.evaluate(R, R, 1.775 * R, 8, 8).sintering_force_N / gamma_R, 11.2, 1e-9 * 11.2);
+  // Between the branches' rows (1.785 and 1.81) the default ramp, u r_open + (1 - u) r_closed
+  // with u linear in s, written out here from the two branches; model.branch_switch = jump reads
+  // one branch on each side of the midpoint. Every kernel as evaluate (1e-12).
+  const SurfaceBranch &closed = t.bcc.branches[0], &open = t.bcc.branches[1];
+  ModelOptions oj = o;
+  oj.branch_switch = BranchSwitch::jump;
+  const ContactLaw jump_law = ContactLaw::at(Material{}, oj, t, 1500, 8);
+  for (double s : {1.786, jump - 0.0015, jump + 0.0015, 1.809}) {
+    const double u = (s - 1.785) / (1.81 - 1.785);
+    const double ramp_F = u * open(s).Fhat + (1 - u) * closed(s).Fhat, ramp_X = u * open(s).X + (1 - u) * closed(s).X;
+    const double jump_F = (s >= jump ? open : closed)(s).Fhat;
+    for (const auto* l : {&law, &jump_law}) {
+      const std::vector<ContactGeometry> contacts(9, ContactGeometry{0, 1, Vec3(s * R, 0, 0), s * R});
+      QuasiStaticSystem sys;
+      sys.law_kernel = GetParam();
+      sys.assemble_law(contacts, radius, z, *l, 1e-9, 1);
+      const double want_F = l == &law ? ramp_F : jump_F;
+      for (std::size_t k = 0; k < contacts.size(); ++k)
+        EXPECT_NEAR(sys.sintering_force()[k] / gamma_R, want_F, 1e-12 * want_F) << "s " << s << (l == &law ? " ramp" : " jump");
+      if (l == &law) EXPECT_NEAR(sys.neck_ratio()[0], ramp_X, 1e-12 * ramp_X) << "s " << s;
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(LawPass, AnyLawKernel,

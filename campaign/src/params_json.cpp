@@ -27,6 +27,8 @@ const std::initializer_list<std::pair<const char*, ContactZ>> kContactZ{
     {"fixed", ContactZ::fixed}};
 const std::initializer_list<std::pair<const char*, TableExtrapolation>> kTableExtrapolation{
     {"linear", TableExtrapolation::linear}, {"hold_force", TableExtrapolation::hold_force}};
+const std::initializer_list<std::pair<const char*, BranchSwitch>> kBranchSwitch{
+    {"ramp", BranchSwitch::ramp}, {"jump", BranchSwitch::jump}};
 const std::initializer_list<std::pair<const char*, SizeMapping>> kSizeMapping{
     {"overlap", SizeMapping::overlap}, {"paper_literal", SizeMapping::paper_literal}};
 const std::initializer_list<std::pair<const char*, TangentialLaw>> kTangentialLaw{
@@ -98,6 +100,7 @@ void read_model(ObjectReader& r, ModelOptions& m) {
   r.number("contact_eta", m.contact_eta, kEta);
   r.string("table_path", m.table_path);
   r.enumeration("table_extrapolation", m.table_extrapolation, kTableExtrapolation);
+  r.enumeration("branch_switch", m.branch_switch, kBranchSwitch);
   r.finish();
   // constant_z8 is the old model (Z = 8 on every contact): resolve it to what runs, so that the
   // run's identity and record say so and contact_z/z_fixed cannot make two ids for one run.
@@ -331,6 +334,7 @@ json to_json(const SimulationParams& p) {
   if (q.start_rates != StartRates::solved) j["quasi_static"]["start_rates"] = enum_name(q.start_rates, kStartRates);
   if (o.table_extrapolation != TableExtrapolation::linear)
     j["model"]["table_extrapolation"] = enum_name(o.table_extrapolation, kTableExtrapolation);
+  if (o.branch_switch != BranchSwitch::ramp) j["model"]["branch_switch"] = enum_name(o.branch_switch, kBranchSwitch);
   return j;
 }
 
@@ -338,6 +342,7 @@ json every_parameter_key() {
   SimulationParams p;  // each key that to_json writes only when not the default, switched on
   p.quasi_static.start_rates = StartRates::predicted;
   p.model.table_extrapolation = TableExtrapolation::hold_force;
+  p.model.branch_switch = BranchSwitch::jump;
   p.output.early_every_density = 1e-4;
   return to_json(p);
 }

@@ -185,9 +185,14 @@ struct BranchLanes {  // BranchView in lanes
 };
 
 template <class D>
+struct SwitchLanes {  // BranchSwitchView in lanes
+  D a, inv, b;
+};
+
+template <class D>
 struct ViewsLanes {  // SurfaceViews in lanes
   BranchLanes<D> sc[2], bcc[2];
-  D s_jump, bcc_jump;
+  SwitchLanes<D> sc_switch, bcc_switch;
 };
 
 template <class D>
@@ -198,8 +203,9 @@ BranchLanes<D> broadcast(const BranchView& v) {
 
 template <class D>
 ViewsLanes<D> broadcast(const SurfaceViews& v) {
+  auto sw = [](const BranchSwitchView& s) { return SwitchLanes<D>{D(s.a), D(s.inv), D(s.b)}; };
   return {{broadcast<D>(v.sc[0]), broadcast<D>(v.sc[1])}, {broadcast<D>(v.bcc[0]), broadcast<D>(v.bcc[1])},
-          D(v.s_jump), D(v.bcc_jump)};
+          sw(v.sc_switch), sw(v.bcc_switch)};
 }
 
 template <class D>

@@ -102,14 +102,27 @@ BranchView SurfaceBranch::view() const {
   return v;
 }
 
-SurfaceViews::SurfaceViews(const SurfaceTable& sc_table, const SurfaceTable& bcc_table) {
-  auto flat = [](const SurfaceTable& t, BranchView (&v)[2], double& jump) {
+BranchSwitchView SurfaceTable::switch_view(bool ramp) const {
+  if (branches.size() < 2) return {};
+  // Rows of both branches at one s (psi75 sc: 1.76) leave no interval to spread it over.
+  if (ramp && switch_hi > switch_lo) return {switch_lo, 1 / (switch_hi - switch_lo), 0};
+  return {s_jump, 1e300, 1};  // |s - s_jump| <= ~10, so no overflow
+}
+
+SurfacePoint SurfaceTable::at(double s, bool ramp) const {
+  const BranchView v[2] = {branches[0].view(), branches.size() > 1 ? branches[1].view() : branches[0].view()};
+  const auto r = read_lattice(v, switch_view(ramp), s);
+  return {r.X, r.F, r.out_of_range};
+}
+
+SurfaceViews::SurfaceViews(const SurfaceTable& sc_table, const SurfaceTable& bcc_table, bool ramp) {
+  auto flat = [ramp](const SurfaceTable& t, BranchView (&v)[2], BranchSwitchView& sw) {
     v[0] = t.branches[0].view();
     v[1] = t.branches.size() > 1 ? t.branches[1].view() : v[0];
-    jump = t.branches.size() > 1 ? t.s_jump : HUGE_VAL;
+    sw = t.switch_view(ramp);
   };
-  flat(sc_table, sc, s_jump);
-  flat(bcc_table, bcc, bcc_jump);
+  flat(sc_table, sc, sc_switch);
+  flat(bcc_table, bcc, bcc_switch);
 }
 
 EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
@@ -182,9 +195,11 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
       t.branches.push_back(branch(name + "/open_pores"));
       // The branch switch lies between the last closed-pore row and the first open-pore row of
       // the data, trusted or not (psi60 sc: 1.71 and 1.72, so s_jump = 1.715 as its README states):
-      // the table's rows say which branch is the equilibrium at each s.
-      t.s_jump = 0.5 * (all_s[name + "/closed_pores"].second + all_s[name + "/open_pores"].first);
-      if (!(t.s_jump > t.branches[0].hi() - 1e-12 && t.s_jump < t.branches[1].lo()))
+      // the table's rows say which branch is the equilibrium at each s, and nothing in between.
+      t.switch_lo = all_s[name + "/closed_pores"].second;
+      t.switch_hi = all_s[name + "/open_pores"].first;
+      t.s_jump = 0.5 * (t.switch_lo + t.switch_hi);
+      if (!(t.switch_lo <= t.switch_hi && t.s_jump > t.branches[0].hi() - 1e-12 && t.s_jump < t.branches[1].lo()))
         throw InputError(path + ": " + name + " branches overlap in s");
     } else {
       t.branches.push_back(branch(name + "/open_pores"));

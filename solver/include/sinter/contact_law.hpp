@@ -45,12 +45,12 @@ template <class Views, class T>
   const T p = T(2.0) * ri * rj, m = ri + rj, d = T(1.0) / (p * m);
   const T r_star = p * p * d, inv_r_star = m * m * d;
   const T s = k.overlap ? neg_mul_add(m - rij, inv_r_star, T(2.0)) : rij * inv_r_star;
-  const auto p6 = read_branch(pick(views.sc, s >= views.s_jump), s);  // sc: the branch at s
-  const auto p8 = read_branch(pick(views.bcc, s >= views.bcc_jump), s);
+  const auto p6 = read_lattice(views.sc, views.sc_switch, s);  // sc: its branches at s, switched
+  const auto p8 = read_lattice(views.bcc, views.bcc_switch, s);
   const T neck_ratio = mul_add(p8.X - p6.X, w, p6.X);
   const T fhat = mul_add(p8.F - p6.F, w, p6.F);
   // A table counts only where its weight is nonzero.
-  const auto out_of_range = mask_or(and_not(p6.in_range, w != T(1.0)), and_not(p8.in_range, w != T(0.0)));
+  const auto out_of_range = mask_or(mask_and(p6.out_of_range, w != T(1.0)), mask_and(p8.out_of_range, w != T(0.0)));
   const T neck_radius = neck_ratio * r_star, c2 = neck_radius * neck_radius;
   const T eta_n = c2 * c2 * k.k8;
   const T eta_t = k.martin ? c2 * (r_star * r_star) * k.mu_k8 : k.mu * eta_n;
@@ -175,7 +175,7 @@ inline ContactLaw ContactLaw::at(const Material& m, const ModelOptions& o,
                                  double mean_z) {
   ContactLaw law;
   law.tables = &t;
-  law.views = SurfaceViews(t.sc, t.bcc);
+  law.views = SurfaceViews(t.sc, t.bcc, o.branch_switch == BranchSwitch::ramp);
   if (o.table_extrapolation == TableExtrapolation::hold_force)
     for (BranchView* v : {&law.views.sc[0], &law.views.sc[1], &law.views.bcc[0], &law.views.bcc[1]})
       v->dF[0] = v->dF[1] = 0;

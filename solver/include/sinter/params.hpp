@@ -27,6 +27,12 @@ enum class ModelVariant { variable_z, constant_z8 };
 // lattice data can exist; the two show how much the results rest on the choice
 // (docs/model-choices.md, results/extrapolation/).
 enum class TableExtrapolation { linear, hold_force };
+// Between a lattice's closed- and open-pore branches (sc 1.71-1.72 and bcc 1.80-1.81 in psi60):
+// ramp, the force and neck blended linearly across the interval between the two branches' rows
+// (default since model version 5), or jump, the switch at the interval's midpoint (before).
+// docs/model-choices.md says why: a jump is crossed by some contact in nearly every step of a
+// disordered packing, and each crossing is an error of order dt.
+enum class BranchSwitch { ramp, jump };
 
 struct ModelOptions {
   ModelVariant variant = ModelVariant::variable_z;
@@ -37,6 +43,7 @@ struct ModelOptions {
   double contact_eta = 1.008;                // contact when r_ij < eta (r_i + r_j)
   std::string table_path;                    // empty: the shipped psi60 table
   TableExtrapolation table_extrapolation = TableExtrapolation::linear;
+  BranchSwitch branch_switch = BranchSwitch::ramp;
 };
 
 // One piece of a temperature program: a ramp at rate_K_s up to target_K, or a hold of

@@ -6,8 +6,10 @@
 //  - only rows with trusted = 1 are used; each branch gets a natural cubic spline through them,
 //    tabulated with its slope on a uniform grid and read back by cubic Hermite interpolation;
 //  - sc has two branches (closed pores s <= 1.71, open pores s >= 1.74) with a physical jump of
-//    the force; the jump is kept, placed at s_jump = 1.715 (the midpoint of the untrusted gap);
-//    a table may give bcc a closed-pore branch too, switched the same way at bcc_jump;
+//    the force between the last closed-pore row and the first open-pore row of the data (1.71
+//    and 1.72); the switch is spread linearly over that interval (the data do not place it
+//    closer), or kept as a jump at its midpoint s_jump = 1.715 (model.branch_switch = jump);
+//    a table may give bcc a closed-pore branch too, switched the same way;
 //  - beyond a branch's trusted range the value is extrapolated linearly with the end slope and
 //    the evaluation is flagged out of range (counted by the caller); below s = kHoldBelowS the
 //    value is held at its extrapolation there (an overlap of half R* and more: no neck left).
@@ -98,24 +100,49 @@ class SurfaceBranch {
   std::vector<SurfaceCell> cell_;                         // n_ - 1 cells and the constant at hi
 };
 
-// One lattice: one or two branches split at s_jump (branch 0 below, branch 1 at and above).
+// The weight u of branch 1 (open pores) at s, u = clamp((s - a) inv + b, 0, 1): a ramp from
+// a = switch_lo to switch_hi (inv = 1 / width, b = 0), a jump at a = s_jump (inv = 1e300, b = 1:
+// branch 1 from s_jump on, as a comparison would), or branch 0 alone (all zero).
+struct BranchSwitchView {
+  double a = 0, inv = 0, b = 0;
+};
+
+// Two branches read at s and blended by the switch weight, in the number type T (as
+// read_branch). A blended value is out of range where either branch with nonzero weight is.
+template <class T, class Mask>
+struct LatticeRead {
+  T X, F;
+  Mask out_of_range;
+};
+template <class View, class Switch, class T>
+[[gnu::always_inline]] inline auto read_lattice(const View (&b)[2], const Switch& sw, T s) {
+  const auto r0 = read_branch(b[0], s), r1 = read_branch(b[1], s);
+  const T u = lane_min(lane_max(mul_add(s - sw.a, sw.inv, sw.b), T(0.0)), T(1.0)), v = T(1.0) - u;
+  // u r1 + (1 - u) r0: exactly one branch's value where u is 0 or 1.
+  const T X = mul_add(r1.X, u, v * r0.X), F = mul_add(r1.F, u, v * r0.F);
+  const auto out = mask_or(and_not(r0.in_range, v != T(0.0)), and_not(r1.in_range, u != T(0.0)));
+  return LatticeRead<T, decltype(out)>{X, F, out};
+}
+
+// One lattice: one or two branches, switched between the last row of branch 0 (closed pores)
+// and the first row of branch 1 (open pores), s_jump their midpoint.
 struct SurfaceTable {
   int z = 0;
   std::vector<SurfaceBranch> branches;
-  double s_jump = 0;  // used when there are two branches
-  SurfacePoint operator()(double s) const {
-    return (branches.size() > 1 && s >= s_jump) ? branches[1](s) : branches[0](s);
-  }
+  double s_jump = 0, switch_lo = 0, switch_hi = 0;  // used when there are two branches
+  // ramp: the switch spread over [switch_lo, switch_hi] (the default law); false: the jump.
+  BranchSwitchView switch_view(bool ramp = true) const;
+  SurfacePoint at(double s, bool ramp = true) const;
+  SurfacePoint operator()(double s) const { return at(s); }
 };
 
-// Both lattices flat, for the contact law: each as two branches split at its jump, sc at s_jump
-// and bcc at bcc_jump (one branch: both the same, the jump never reached).
+// Both lattices flat, for the contact law: each as its two branches and their switch (one
+// branch: both the same).
 struct SurfaceViews {
   BranchView sc[2], bcc[2];
-  double s_jump = 0, bcc_jump = 0;
+  BranchSwitchView sc_switch, bcc_switch;
   SurfaceViews() = default;
-  SurfaceViews(const SurfaceTable& sc_table, const SurfaceTable& bcc_table);
-  SurfacePoint sc_at(double s) const { return pick(sc, s >= s_jump).at(s); }
+  SurfaceViews(const SurfaceTable& sc_table, const SurfaceTable& bcc_table, bool ramp = true);
 };
 
 struct EquilibriumSurfaces {
