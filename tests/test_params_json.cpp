@@ -146,12 +146,12 @@ TEST(ParamsJson, StructSizesTripWireForNewFields) {
   // different runs could share one id. These sizes (x86-64, g++ 12) catch that.
   EXPECT_EQ(sizeof(Material), 56u);
   EXPECT_EQ(sizeof(ModelOptions), 72u);
-  EXPECT_EQ(sizeof(QuasiStaticOptions), 80u);
+  EXPECT_EQ(sizeof(QuasiStaticOptions), 88u);
   EXPECT_EQ(sizeof(StopCriteria), 24u);
   EXPECT_EQ(sizeof(OutputOptions), 32u);
   EXPECT_EQ(sizeof(TemperatureSegment), 32u);
   EXPECT_EQ(sizeof(ExplicitOptions), 64u);
-  EXPECT_EQ(sizeof(SimulationParams), 424u);
+  EXPECT_EQ(sizeof(SimulationParams), 432u);
   EXPECT_EQ(sizeof(PackingParams), 208u);
 }
 
@@ -182,6 +182,8 @@ TEST(ParamsJson, OptionalKeysAreWrittenOnlyWhenNotTheDefault) {
        [](const SimulationParams& p) { return p.quasi_static.start_rates == StartRates::predicted; }},
       {"model", "table_extrapolation", "hold_force", "hold",
        [](const SimulationParams& p) { return p.model.table_extrapolation == TableExtrapolation::hold_force; }},
+      {"quasi_static", "error_contacts", "all", "every",
+       [](const SimulationParams& p) { return p.quasi_static.error_contacts == ErrorContacts::all; }},
       {"model", "branch_switch", "jump", "step",
        [](const SimulationParams& p) { return p.model.branch_switch == BranchSwitch::jump; }},
   };

@@ -12,18 +12,20 @@
 
 #include "sinter/packing_generator.hpp"
 #include "sinter/simulation.hpp"
+#include "support/lattices.hpp"
 
 using namespace sinter;
 
 namespace {
 
-Configuration loose_lognormal() {
+// Log-normal at density 0.565, Z0 = 4 (setup 2's kind).
+Configuration loose_lognormal(int n = 400, unsigned seed = 11) {
   PackingParams pp;
-  pp.n_particles = 400;
+  pp.n_particles = n;
   pp.density = 0.565;
   pp.target_z = 4;
   pp.distribution = SizeDistribution::lognormal;
-  pp.seed = 11;
+  pp.seed = seed;
   return generate_packing(pp);
 }
 
@@ -173,4 +175,31 @@ TEST(StepControl, PredictedStartRatesNeedErrorControl) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("quasi_static.start_rates"), std::string::npos) << e.what();
   }
+}
+
+// error_contacts: pairs sunk below the law's hold point (s < 1.5, the law held there) are left
+// out of the error estimate by default (not_held) and counted with `all`. A 3,000-particle
+// log-normal Z0 = 4 packing (results/step-control/) at constant Z = 8 until density 0.90: in its
+// last fifth such pairs sit near coincident centres, where the force's direction flips, and with
+// `all` they set the step (docs/benchmarks.md section 23: 339 against 159 steps).
+TEST(StepControl, PairsBelowTheHoldPointAreLeftOutOfTheErrorByDefault) {
+  const Configuration c = loose_lognormal(3000, 1);
+  auto run = [&](ErrorContacts e) {
+    SimulationParams p;
+    p.model.variant = ModelVariant::constant_z8;
+    p.quasi_static.error_contacts = e;
+    p.stop.density = 0.90;
+    p.output.every_density = 0.01;
+    Simulation sim(c, p);
+    sim.run({});
+    EXPECT_EQ(sim.summary().stop_reason, "density") << sim.summary().failure_message;
+    return sim.summary();
+  };
+  EXPECT_EQ(SimulationParams{}.quasi_static.error_contacts, ErrorContacts::not_held);
+  const auto not_held = run(ErrorContacts::not_held), all = run(ErrorContacts::all);
+  std::printf("steps to density 0.90: not_held %ld, all %ld; t_0.85 %.2f s, %.2f s\n", not_held.steps, all.steps,
+              not_held.time_to_density_s[3], all.time_to_density_s[3]);
+  EXPECT_LT(3 * not_held.steps, 2 * all.steps);
+  // The time to 0.85 moves by less than the seed-to-seed spread (3-5e-3, results/paper/).
+  EXPECT_NEAR(not_held.time_to_density_s[3] / all.time_to_density_s[3], 1, 1e-3);
 }

@@ -42,6 +42,8 @@ const std::initializer_list<std::pair<const char*, Preconditioner>> kPreconditio
     {"incomplete_cholesky", Preconditioner::incomplete_cholesky}};
 const std::initializer_list<std::pair<const char*, StartRates>> kStartRates{
     {"solved", StartRates::solved}, {"predicted", StartRates::predicted}};
+const std::initializer_list<std::pair<const char*, ErrorContacts>> kErrorContacts{
+    {"not_held", ErrorContacts::not_held}, {"all", ErrorContacts::all}};
 const std::initializer_list<std::pair<const char*, MassScaling>> kMassScaling{
     {"adaptive", MassScaling::adaptive}, {"density", MassScaling::density}};
 const std::initializer_list<std::pair<const char*, SizeDistribution>> kDistributions{
@@ -158,6 +160,7 @@ void read_quasi_static(ObjectReader& r, QuasiStaticOptions& q) {
   r.number("error_tolerance", q.error_tolerance, detail::kPositive);
   r.enumeration("preconditioner", q.preconditioner, kPreconditioners);
   r.enumeration("start_rates", q.start_rates, kStartRates);
+  r.enumeration("error_contacts", q.error_contacts, kErrorContacts);
   r.number("max_step_strain", q.max_step_strain, kStrain);
   r.number("max_dT_per_step_K", q.max_dT_per_step_K, detail::kNonNegative);
   r.number("cg_tolerance", q.cg_tolerance, detail::kUnit);
@@ -332,6 +335,8 @@ json to_json(const SimulationParams& p) {
   // Written only when not the default: the parameters, and so the run ids, of every run without
   // it stay what they were before the option existed.
   if (q.start_rates != StartRates::solved) j["quasi_static"]["start_rates"] = enum_name(q.start_rates, kStartRates);
+  if (q.error_contacts != ErrorContacts::not_held)
+    j["quasi_static"]["error_contacts"] = enum_name(q.error_contacts, kErrorContacts);
   if (o.table_extrapolation != TableExtrapolation::linear)
     j["model"]["table_extrapolation"] = enum_name(o.table_extrapolation, kTableExtrapolation);
   if (o.branch_switch != BranchSwitch::ramp) j["model"]["branch_switch"] = enum_name(o.branch_switch, kBranchSwitch);
@@ -341,6 +346,7 @@ json to_json(const SimulationParams& p) {
 json every_parameter_key() {
   SimulationParams p;  // each key that to_json writes only when not the default, switched on
   p.quasi_static.start_rates = StartRates::predicted;
+  p.quasi_static.error_contacts = ErrorContacts::all;
   p.model.table_extrapolation = TableExtrapolation::hold_force;
   p.model.branch_switch = BranchSwitch::jump;
   p.output.early_every_density = 1e-4;

@@ -47,20 +47,28 @@ bool Simulation::Impl::quasi_static_step() {
 // contacts (the mean square keeps one fast small contact from setting everyone's step), or
 // the box strain dt/2 |edot2 - edot1| doubled (a contact distance is ~2 R*; the density's
 // error), whichever is larger. Motions along the network's near-mechanisms, which the CG
-// leaves least converged, change no contact distance and do not count.
+// leaves least converged, change no contact distance and do not count. With error_contacts =
+// not_held, pairs below the law's hold point are left out of the RMS (the law holds its value
+// there; it describes no neck, so it has no distance to get right).
 double Simulation::Impl::local_error(const Eigen::VectorXd& q1, const Eigen::VectorXd& q2, double dt) const {
   const auto& rows = sys.rows();
+  const bool skip_held = params.quasi_static.error_contacts == ErrorContacts::not_held;
+  const bool overlap = params.model.size_mapping == SizeMapping::overlap;
+  const double hold = std::min(tables->sc.branches[0].view().hold, tables->bcc.branches[0].view().hold);
   double sum = 0;
+  std::size_t counted = 0;
   Eigen::VectorXd dq = q2 - q1;
   for (std::size_t c = 0; c < rows.size(); ++c) {
     const ContactRow& row = rows[c];
+    const double rs = ContactLaw::effective_radius(r[row.i], r[row.j]);
+    if (skip_held && (overlap ? 2 - (r[row.i] + r[row.j] - row.len()) / rs : row.len() / rs) < hold) continue;
     const Vec3 n(row.nx, row.ny, row.nz);
     const double dvn = sys.relative_velocity(c, dq.data()).dot(n);
-    const double rs = ContactLaw::effective_radius(r[row.i], r[row.j]);
     sum += dvn * dvn / (rs * rs);
+    ++counted;
   }
   const double box_error = 2 * std::abs(dq[dq.size() - 1]);
-  return 0.5 * dt * std::max(std::sqrt(sum / std::max<std::size_t>(1, rows.size())), box_error);
+  return 0.5 * dt * std::max(std::sqrt(sum / std::max<std::size_t>(1, counted)), box_error);
 }
 
 // Heun with its embedded Euler estimate (q at x is the start velocity). A step whose error

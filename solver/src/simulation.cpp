@@ -51,6 +51,7 @@ std::string params_fingerprint(const SimulationParams& p) {
   w.put(static_cast<int>(q.step_control));
   w.put(static_cast<int>(q.preconditioner));
   if (q.start_rates != StartRates::solved) w.put_string("start_rates=predicted");  // hashed only when on
+  if (q.error_contacts != ErrorContacts::not_held) w.put_string("error_contacts=all");
   const ExplicitOptions& e = p.explicit_scheme;
   w.put(static_cast<int>(e.mass_scaling));
   for (double v : {e.mass_scale, e.max_step_strain, e.fixed_dt_s, e.max_dT_per_step_K, e.max_dt_s,

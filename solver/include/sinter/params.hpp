@@ -78,6 +78,12 @@ enum class Preconditioner { block_jacobi, jacobi, cholesky, incomplete_cholesky 
 // second order) and one solve per step instead of two.
 enum class StartRates { solved, predicted };
 
+// The contacts error control measures: not_held, all but those below the law's hold point
+// (s < 1.5: no neck left, the law held, a pair sunk into each other; default since model
+// version 5), or all (before). A sunk pair near coincident centres, where the force's direction
+// flips, set the step of constant-Z = 8 log-normal runs for their last fifth (docs/benchmarks.md §23).
+enum class ErrorContacts { not_held, all };
+
 struct QuasiStaticOptions {
   StepControl step_control = StepControl::error;
   // error: accept a step when its local error (Heun - Euler: the RMS over contacts of the
@@ -97,6 +103,7 @@ struct QuasiStaticOptions {
   double max_dt_s = 60.0;             // absolute cap (a packing with no contact has no rate)
   Preconditioner preconditioner = Preconditioner::block_jacobi;
   StartRates start_rates = StartRates::solved;
+  ErrorContacts error_contacts = ErrorContacts::not_held;
 };
 
 // Explicit scheme (MODEL.md section 7, "Newton's equations"): velocity Verlet with scaled masses.
