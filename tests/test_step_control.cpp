@@ -180,8 +180,9 @@ TEST(StepControl, PredictedStartRatesNeedErrorControl) {
 // error_contacts: pairs sunk below the law's hold point (s < 1.5, the law held there) are left
 // out of the error estimate by default (not_held) and counted with `all`. A 3,000-particle
 // log-normal Z0 = 4 packing (results/step-control/) at constant Z = 8 until density 0.90: in its
-// last fifth such pairs sit near coincident centres, where the force's direction flips, and with
-// `all` they set the step (docs/benchmarks.md section 23: 339 against 159 steps).
+// last quarter (density 0.68 to 0.90) such pairs sit near coincident centres, where the force's
+// direction flips, and with `all` they set the step (docs/benchmarks.md section 23: 339 against
+// 165 steps; here 333 against 183).
 TEST(StepControl, PairsBelowTheHoldPointAreLeftOutOfTheErrorByDefault) {
   const Configuration c = loose_lognormal(3000, 1);
   auto run = [&](ErrorContacts e) {

@@ -81,7 +81,8 @@ enum class StartRates { solved, predicted };
 // The contacts error control measures: not_held, all but those below the law's hold point
 // (s < 1.5: no neck left, the law held, a pair sunk into each other; default since model
 // version 5), or all (before). A sunk pair near coincident centres, where the force's direction
-// flips, set the step of constant-Z = 8 log-normal runs for their last fifth (docs/benchmarks.md §23).
+// flips, set the step of constant-Z = 8 log-normal runs in their last quarter (docs/benchmarks.md
+// §23).
 enum class ErrorContacts { not_held, all };
 
 struct QuasiStaticOptions {
