@@ -91,8 +91,10 @@ TEST(EquilibriumTables, ScSwitchIsSpreadBetweenItsBranchRowsAndTheGapIsFlagged) 
   EXPECT_NEAR(t.sc(1.715).Fhat, 0.5 * (closed(1.715).Fhat + open(1.715).Fhat), 1e-12);
   EXPECT_NEAR(t.sc(1.715).X, 0.5 * (closed(1.715).X + open(1.715).X), 1e-12);
   for (double s : {1.71, 1.7125, 1.715, 1.72}) {
-    EXPECT_NEAR(t.sc(s + 1e-9).Fhat, t.sc(s - 1e-9).Fhat, 1e-5) << s;  // slope ~150 in the ramp
-    if (s > 1.71) EXPECT_TRUE(t.sc(s).out_of_range) << s;
+    EXPECT_NEAR(t.sc(s + 1e-9).Fhat, t.sc(s - 1e-9).Fhat, 1e-5) << s;  // slope -156 in the ramp
+    if (s > 1.71) {
+      EXPECT_TRUE(t.sc(s).out_of_range) << s;
+    }
   }
   EXPECT_FALSE(t.sc(1.745).out_of_range);
   // bcc: closed pores trusted on [1.78, 1.795], open pores from 1.81, the jump at 1.805

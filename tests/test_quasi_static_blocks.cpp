@@ -575,7 +575,9 @@ TEST_P(AnyLawKernel, BccClosedPoreBranchIsReadBelowItsJump) {
       const double want_F = l == &law ? ramp_F : jump_F;
       for (std::size_t k = 0; k < contacts.size(); ++k)
         EXPECT_NEAR(sys.sintering_force()[k] / gamma_R, want_F, 1e-12 * want_F) << "s " << s << (l == &law ? " ramp" : " jump");
-      if (l == &law) EXPECT_NEAR(sys.neck_ratio()[0], ramp_X, 1e-12 * ramp_X) << "s " << s;
+      if (l == &law) {
+        EXPECT_NEAR(sys.neck_ratio()[0], ramp_X, 1e-12 * ramp_X) << "s " << s;
+      }
     }
   }
 }
