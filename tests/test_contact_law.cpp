@@ -74,10 +74,10 @@ TEST(EquilibriumTables, ScSwitchIsSpreadBetweenItsBranchRowsAndTheGapIsFlagged) 
   // Between the last closed- and the first open-pore row of the data, trusted or not.
   EXPECT_EQ(t.sc.switch_lo, 1.71);
   EXPECT_EQ(t.sc.switch_hi, 1.72);
-  EXPECT_NEAR(t.sc.s_jump, 1.715, 1e-12);
+  EXPECT_NEAR(t.sc.s_jump(), 1.715, 1e-12);
   // model.branch_switch = jump: the physical jump the data README states, "from about 3.45 to
   // about 4.98" (within 3 %), at s_jump.
-  const SurfacePoint below = t.sc.at(t.sc.s_jump - 1e-9, false), above = t.sc.at(t.sc.s_jump, false);
+  const SurfacePoint below = t.sc.at(t.sc.s_jump() - 1e-9, false), above = t.sc.at(t.sc.s_jump(), false);
   EXPECT_NEAR(below.Fhat, 4.98, 0.03 * 4.98);
   EXPECT_NEAR(above.Fhat, 3.45, 0.03 * 3.45);
   EXPECT_TRUE(below.out_of_range);
@@ -99,7 +99,7 @@ TEST(EquilibriumTables, ScSwitchIsSpreadBetweenItsBranchRowsAndTheGapIsFlagged) 
   EXPECT_FALSE(t.sc(1.745).out_of_range);
   // bcc: closed pores trusted on [1.78, 1.795], open pores from 1.81, the jump at 1.805
   // (psi60-README.md); the gap and below 1.78 are extrapolated.
-  EXPECT_NEAR(t.bcc.s_jump, 1.805, 1e-12);
+  EXPECT_NEAR(t.bcc.s_jump(), 1.805, 1e-12);
   EXPECT_EQ(t.bcc.switch_lo, 1.80);
   EXPECT_EQ(t.bcc.switch_hi, 1.81);
   EXPECT_FALSE(t.bcc(1.79).out_of_range);
@@ -107,7 +107,7 @@ TEST(EquilibriumTables, ScSwitchIsSpreadBetweenItsBranchRowsAndTheGapIsFlagged) 
   EXPECT_TRUE(t.bcc(1.80).out_of_range);
   EXPECT_TRUE(t.bcc(1.805).out_of_range);
   EXPECT_TRUE(t.bcc(1.775).out_of_range);
-  EXPECT_GT(t.bcc.at(t.bcc.s_jump - 1e-9, false).Fhat, 2 * t.bcc.at(t.bcc.s_jump, false).Fhat);  // closed 9.2, open 3.9
+  EXPECT_GT(t.bcc.at(t.bcc.s_jump() - 1e-9, false).Fhat, 2 * t.bcc.at(t.bcc.s_jump(), false).Fhat);  // closed 9.2, open 3.9
   EXPECT_EQ(t.bcc(1.80).Fhat, t.bcc.branches[0](1.80).Fhat);
   EXPECT_NEAR(t.bcc(1.81).Fhat, t.bcc.branches[1](1.81).Fhat, 1e-12);
   EXPECT_TRUE(t.sc(2.05).out_of_range);
@@ -117,14 +117,14 @@ TEST(EquilibriumTables, BccClosedPoreBranchIsSwitchedLikeSc) {
   const sinter::test::TempDir tmp;
   const EquilibriumSurfaces t = load_equilibrium_surfaces(sinter::test::table_with_bcc_closed_rows(tmp));
   ASSERT_EQ(t.bcc.branches.size(), 2u);
-  EXPECT_NEAR(t.bcc.s_jump, sinter::test::kBccClosedJump, 1e-12);  // last closed row, first bcc row
+  EXPECT_NEAR(t.bcc.s_jump(), sinter::test::kBccClosedJump, 1e-12);  // last closed row, first bcc row
   for (const auto& r : sinter::test::kBccClosedRows) {  // knots to 1e-9, as the shipped rows
     EXPECT_NEAR(t.bcc(r.s).X, r.X, 1e-9 * r.X);
     EXPECT_NEAR(t.bcc(r.s).Fhat, r.F, 1e-9 * r.F);
     EXPECT_FALSE(t.bcc(r.s).out_of_range);
   }
   const SurfaceBranch& closed = t.bcc.branches[0];
-  const double jump = t.bcc.s_jump;
+  const double jump = t.bcc.s_jump();
   // As a jump, each side reads its own branch, extrapolated and flagged in the gap; as the ramp,
   // the branches meet across the interval between their rows.
   EXPECT_EQ(t.bcc.at(jump - 1e-9, false).Fhat, closed(jump - 1e-9).Fhat);

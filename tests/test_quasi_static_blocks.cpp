@@ -452,7 +452,7 @@ TEST_P(AnyLawKernel, OutOfRangeEvaluationsAreClassified) {
   // copies: vector lanes and the remainder) and all of them together.
   const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, shipped_equilibrium_surfaces(), 1500, 7);
   const SurfaceViews& v = law.views;
-  const double hold = v.sc[0].hold, sc_lo = v.sc[0].lo, closed_hi = v.sc[0].hi, jump = shipped_equilibrium_surfaces().sc.s_jump;
+  const double hold = v.sc[0].hold, sc_lo = v.sc[0].lo, closed_hi = v.sc[0].hi, jump = shipped_equilibrium_surfaces().sc.s_jump();
   const double open_lo = v.sc[1].lo, sc_hi = v.sc[1].hi, bcc_lo = v.bcc[0].lo, bcc_hi = v.bcc[1].hi;
   const double sc_full = kScFullDensityS, bcc_full = kBccFullDensityS;
   ASSERT_EQ(hold, v.bcc[0].hold);

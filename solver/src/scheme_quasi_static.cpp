@@ -53,7 +53,6 @@ bool Simulation::Impl::quasi_static_step() {
 double Simulation::Impl::local_error(const Eigen::VectorXd& q1, const Eigen::VectorXd& q2, double dt) const {
   const auto& rows = sys.rows();
   const bool skip_held = params.quasi_static.error_contacts == ErrorContacts::not_held;
-  const bool overlap = params.model.size_mapping == SizeMapping::overlap;
   const double hold = std::min(tables->sc.branches[0].view().hold, tables->bcc.branches[0].view().hold);
   double sum = 0;
   std::size_t counted = 0;
@@ -61,7 +60,9 @@ double Simulation::Impl::local_error(const Eigen::VectorXd& q1, const Eigen::Vec
   for (std::size_t c = 0; c < rows.size(); ++c) {
     const ContactRow& row = rows[c];
     const double rs = ContactLaw::effective_radius(r[row.i], r[row.j]);
-    if (skip_held && (overlap ? 2 - (r[row.i] + r[row.j] - row.len()) / rs : row.len() / rs) < hold) continue;
+    if (skip_held &&
+        ContactLaw::normalised_distance(params.model.size_mapping, r[row.i], r[row.j], row.len(), rs) < hold)
+      continue;
     const Vec3 n(row.nx, row.ny, row.nz);
     const double dvn = sys.relative_velocity(c, dq.data()).dot(n);
     sum += dvn * dvn / (rs * rs);

@@ -106,7 +106,7 @@ BranchSwitchView SurfaceTable::switch_view(bool ramp) const {
   if (branches.size() < 2) return {};
   // Rows of both branches at one s (psi75 sc: 1.76) leave no interval to spread it over.
   if (ramp && switch_hi > switch_lo) return {switch_lo, 1 / (switch_hi - switch_lo), 0};
-  return {s_jump, 1e300, 1};  // |s - s_jump| <= ~10, so no overflow
+  return {s_jump(), 1e300, 1};  // |s - s_jump| <= ~10, so no overflow
 }
 
 SurfacePoint SurfaceTable::at(double s, bool ramp) const {
@@ -198,8 +198,7 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
       // the table's rows say which branch is the equilibrium at each s, and nothing in between.
       t.switch_lo = all_s[name + "/closed_pores"].second;
       t.switch_hi = all_s[name + "/open_pores"].first;
-      t.s_jump = 0.5 * (t.switch_lo + t.switch_hi);
-      if (!(t.switch_lo <= t.switch_hi && t.s_jump > t.branches[0].hi() - 1e-12 && t.s_jump < t.branches[1].lo()))
+      if (!(t.switch_lo <= t.switch_hi && t.s_jump() > t.branches[0].hi() - 1e-12 && t.s_jump() < t.branches[1].lo()))
         throw InputError(path + ": " + name + " branches overlap in s");
     } else {
       t.branches.push_back(branch(name + "/open_pores"));

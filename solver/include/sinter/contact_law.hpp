@@ -133,8 +133,9 @@ struct ContactLaw {
 
   static double effective_radius(double ri, double rj) { return 2 * ri * rj / (ri + rj); }
 
-  double normalised_distance(double ri, double rj, double rij, double r_star) const {
-    return size_mapping == SizeMapping::overlap ? 2 - (ri + rj - rij) / r_star : rij / r_star;
+  // s of a pair under a size mapping (law_terms computes the same in its number type).
+  static double normalised_distance(SizeMapping m, double ri, double rj, double rij, double r_star) {
+    return m == SizeMapping::overlap ? 2 - (ri + rj - rij) / r_star : rij / r_star;
   }
 
   double contact_z_of(double zi, double zj) const {

@@ -129,7 +129,8 @@ template <class View, class Switch, class T>
 struct SurfaceTable {
   int z = 0;
   std::vector<SurfaceBranch> branches;
-  double s_jump = 0, switch_lo = 0, switch_hi = 0;  // used when there are two branches
+  double switch_lo = 0, switch_hi = 0;  // used when there are two branches
+  double s_jump() const { return 0.5 * (switch_lo + switch_hi); }  // where the jump law switches
   // ramp: the switch spread over [switch_lo, switch_hi] (the default law); false: the jump.
   BranchSwitchView switch_view(bool ramp = true) const;
   SurfacePoint at(double s, bool ramp = true) const;
