@@ -21,6 +21,7 @@ struct LawOptions {
   double psi_deg = 60;
   std::string extrapolation = "linear";  // model.table_extrapolation, read by the params reader
   std::string branch_switch = "ramp";    // model.branch_switch
+  std::string z_branch = "open_pores";   // model.z_extrapolation_branch
 };
 
 void run_law(const LawOptions& o) {
@@ -32,8 +33,9 @@ void run_law(const LawOptions& o) {
   m.dihedral_psi_deg = o.psi_deg;
   // pair_mean with z_i = z_j = Z: the law's Z is Z itself
   const ModelOptions opt = campaign::simulation_params_from_json(
-      {{"model", {{"table_extrapolation", o.extrapolation}, {"branch_switch", o.branch_switch}}}},
-      "sinter law --extrapolation/--branch-switch").model;
+      {{"model",
+        {{"table_extrapolation", o.extrapolation}, {"branch_switch", o.branch_switch}, {"z_extrapolation_branch", o.z_branch}}}},
+      "sinter law --extrapolation/--branch-switch/--z-extrapolation-branch").model;
   const auto& tables = shipped_equilibrium_surfaces(o.psi_deg);
   const ContactLaw law = ContactLaw::at(m, opt, tables, 1500, 6);
   const double R = 1;  // X and Fhat are dimensionless; any radius gives the same numbers
@@ -60,6 +62,8 @@ void register_law(CLI::App& app) {
   c->add_option("--psi", o->psi_deg, "Half dihedral angle in degrees (a shipped table)");
   c->add_option("--extrapolation", o->extrapolation, "Outside the trusted ranges: linear or hold_force");
   c->add_option("--branch-switch", o->branch_switch, "Between closed- and open-pore branches: ramp or jump");
+  c->add_option("--z-extrapolation-branch", o->z_branch,
+                 "Z outside [6, 8], the lattice at negative weight: open_pores or switched");
   c->callback([o] { run_law(*o); });
 }
 

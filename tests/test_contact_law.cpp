@@ -267,6 +267,41 @@ TEST(ContactLaw, HoldForceKeepsTheEndForceAndTheLinearNeck) {
   EXPECT_NEAR(fhat(hold, 2.1), fhat(linear, hi), 1e-12 * fhat(linear, hi));
 }
 
+// model.z_extrapolation_branch: for Z outside [6, 8] the lattice at negative weight is read on
+// its open-pore branch (default), or switched to its closed branch like the other (switched, the
+// law before model version 6). Between Z = 6 and 8 the two agree bit for bit.
+TEST(ContactLaw, NegativelyWeightedLatticeIsReadOnItsOpenBranch) {
+  Material m;
+  const auto& t = shipped_equilibrium_surfaces();
+  ModelOptions o;
+  const ContactLaw open = ContactLaw::at(m, o, t, 1500, 6);
+  o.z_extrapolation_branch = ZExtrapolationBranch::switched;
+  const ContactLaw switched = ContactLaw::at(m, o, t, 1500, 6);
+  const double R = 75e-9;
+  auto fhat = [&](const ContactLaw& law, double s, double z) {
+    return law.evaluate(R, R, s * R, z, z).sintering_force_N / (m.surface_energy_J_m2 * R);
+  };
+  const SurfaceBranch &sc_open = t.sc.branches[1], &bcc_open = t.bcc.branches[1];
+  // Z = 4 (w = -1/2) at s = 1.79, inside bcc's closed branch: bcc enters on its open branch,
+  // extended below its data (so flagged); the old law reads bcc's closed branch there (trusted).
+  EXPECT_NEAR(fhat(open, 1.79, 4), 1.5 * t.sc(1.79).Fhat - 0.5 * bcc_open(1.79).Fhat, 1e-12);
+  EXPECT_NEAR(fhat(switched, 1.79, 4), 1.5 * t.sc(1.79).Fhat - 0.5 * t.bcc(1.79).Fhat, 1e-12);
+  EXPECT_TRUE(open.evaluate(R, R, 1.79 * R, 4, 4).out_of_range);
+  EXPECT_FALSE(switched.evaluate(R, R, 1.79 * R, 4, 4).out_of_range);
+  EXPECT_LT(fhat(switched, 1.79, 4), 0);  // the repulsion this option removes (-1.12 at psi60)
+  // Z = 10 (w = 2) at s = 1.70, below sc's switch: sc enters on its open branch.
+  EXPECT_NEAR(fhat(open, 1.70, 10), 2 * t.bcc(1.70).Fhat - sc_open(1.70).Fhat, 1e-11);
+  EXPECT_NEAR(fhat(switched, 1.70, 10), 2 * t.bcc(1.70).Fhat - t.sc(1.70).Fhat, 1e-11);
+  // Inside [6, 8] and above both switches the two laws are one.
+  for (double z : {6.0, 7.0, 8.0})
+    for (double s : {1.70, 1.75, 1.805, 1.9}) EXPECT_EQ(fhat(open, s, z), fhat(switched, s, z)) << z << " " << s;
+  for (double z : {4.0, 10.0}) EXPECT_EQ(fhat(open, 1.9, z), fhat(switched, 1.9, z)) << z;
+  // The sintering force pulls (Fhat > 0) at every Z <= 6 and s the law reads above its hold
+  // point, on the shipped psi60 table.
+  for (double z = 1; z <= 6; z += 0.5)
+    for (double s = 1.5; s <= 2.06; s += 0.001) ASSERT_GT(fhat(open, s, z), 0) << "Z " << z << " s " << s;
+}
+
 TEST(Tables, ShippedAnglesAreTheFilesAndOthersAreRefusedByName) {
   const auto angles = shipped_dihedral_angles();
   EXPECT_EQ(angles, (std::vector<double>{45, 60, 75}));  // solver/data/psi45.csv, psi60.csv, psi75.csv

@@ -145,13 +145,13 @@ TEST(ParamsJson, StructSizesTripWireForNewFields) {
   // and, for SimulationParams in the default form, tests/golden/identity.py; otherwise two
   // different runs could share one id. These sizes (x86-64, g++ 12) catch that.
   EXPECT_EQ(sizeof(Material), 56u);
-  EXPECT_EQ(sizeof(ModelOptions), 72u);
+  EXPECT_EQ(sizeof(ModelOptions), 80u);
   EXPECT_EQ(sizeof(QuasiStaticOptions), 88u);
   EXPECT_EQ(sizeof(StopCriteria), 24u);
   EXPECT_EQ(sizeof(OutputOptions), 32u);
   EXPECT_EQ(sizeof(TemperatureSegment), 32u);
   EXPECT_EQ(sizeof(ExplicitOptions), 64u);
-  EXPECT_EQ(sizeof(SimulationParams), 432u);
+  EXPECT_EQ(sizeof(SimulationParams), 440u);
   EXPECT_EQ(sizeof(PackingParams), 208u);
 }
 

@@ -582,6 +582,30 @@ TEST_P(AnyLawKernel, BccClosedPoreBranchIsReadBelowItsJump) {
   }
 }
 
+TEST_P(AnyLawKernel, NegativelyWeightedLatticeIsReadOnItsOpenBranch) {
+  // model.z_extrapolation_branch = open_pores (default): at Z = 4 (w = -1/2) bcc enters on its
+  // open branch below its switch, at Z = 10 (w = 2) sc does; written out here from the branches
+  // of the shipped table, every kernel as this (1e-12: the vector kernels differ by round-off).
+  const auto& t = shipped_equilibrium_surfaces();
+  const ContactLaw law = ContactLaw::at(Material{}, ModelOptions{}, t, 1500, 6);
+  const double R = 75e-9, gamma_R = Material{}.surface_energy_J_m2 * R;
+  const std::vector<double> radius(2, R);
+  for (const auto& [zc, s] : {std::pair{4, 1.79}, {4, 1.805}, {4, 1.76}, {10, 1.70}, {10, 1.716}}) {
+    const double w = z_blend_weight(zc);
+    const SurfacePoint sc = zc > 8 ? t.sc.branches[1](s) : t.sc(s), bcc = zc < 6 ? t.bcc.branches[1](s) : t.bcc(s);
+    const double want_F = sc.Fhat + w * (bcc.Fhat - sc.Fhat), want_X = sc.X + w * (bcc.X - sc.X);
+    const std::vector<ContactGeometry> contacts(9, ContactGeometry{0, 1, Vec3(s * R, 0, 0), s * R});
+    QuasiStaticSystem sys;
+    sys.law_kernel = GetParam();
+    sys.assemble_law(contacts, radius, {zc, zc}, law, 1e-9, 1);
+    for (std::size_t k = 0; k < contacts.size(); ++k) {
+      EXPECT_NEAR(sys.sintering_force()[k] / gamma_R, want_F, 1e-12 * std::abs(want_F)) << "Z " << zc << " s " << s;
+      EXPECT_NEAR(sys.neck_ratio()[k], want_X, 1e-12 * want_X) << "Z " << zc << " s " << s;
+    }
+    EXPECT_GT(want_F, 0) << "Z " << zc << " s " << s;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(LawPass, AnyLawKernel,
                          ::testing::Values(LawKernel::baseline, LawKernel::avx2, LawKernel::avx512), param_name);
 

@@ -29,6 +29,8 @@ const std::initializer_list<std::pair<const char*, TableExtrapolation>> kTableEx
     {"linear", TableExtrapolation::linear}, {"hold_force", TableExtrapolation::hold_force}};
 const std::initializer_list<std::pair<const char*, BranchSwitch>> kBranchSwitch{
     {"ramp", BranchSwitch::ramp}, {"jump", BranchSwitch::jump}};
+const std::initializer_list<std::pair<const char*, ZExtrapolationBranch>> kZExtrapolationBranch{
+    {"open_pores", ZExtrapolationBranch::open_pores}, {"switched", ZExtrapolationBranch::switched}};
 const std::initializer_list<std::pair<const char*, SizeMapping>> kSizeMapping{
     {"overlap", SizeMapping::overlap}, {"paper_literal", SizeMapping::paper_literal}};
 const std::initializer_list<std::pair<const char*, TangentialLaw>> kTangentialLaw{
@@ -103,6 +105,7 @@ void read_model(ObjectReader& r, ModelOptions& m) {
   r.string("table_path", m.table_path);
   r.enumeration("table_extrapolation", m.table_extrapolation, kTableExtrapolation);
   r.enumeration("branch_switch", m.branch_switch, kBranchSwitch);
+  r.enumeration("z_extrapolation_branch", m.z_extrapolation_branch, kZExtrapolationBranch);
   r.finish();
   // constant_z8 is the old model (Z = 8 on every contact): resolve it to what runs, so that the
   // run's identity and record say so and contact_z/z_fixed cannot make two ids for one run.
@@ -340,6 +343,8 @@ json to_json(const SimulationParams& p) {
   if (o.table_extrapolation != TableExtrapolation::linear)
     j["model"]["table_extrapolation"] = enum_name(o.table_extrapolation, kTableExtrapolation);
   if (o.branch_switch != BranchSwitch::ramp) j["model"]["branch_switch"] = enum_name(o.branch_switch, kBranchSwitch);
+  if (o.z_extrapolation_branch != ZExtrapolationBranch::open_pores)
+    j["model"]["z_extrapolation_branch"] = enum_name(o.z_extrapolation_branch, kZExtrapolationBranch);
   return j;
 }
 
@@ -349,6 +354,7 @@ json every_parameter_key() {
   p.quasi_static.error_contacts = ErrorContacts::all;
   p.model.table_extrapolation = TableExtrapolation::hold_force;
   p.model.branch_switch = BranchSwitch::jump;
+  p.model.z_extrapolation_branch = ZExtrapolationBranch::switched;
   p.output.early_every_density = 1e-4;
   return to_json(p);
 }

@@ -193,6 +193,7 @@ template <class D>
 struct ViewsLanes {  // SurfaceViews in lanes
   BranchLanes<D> sc[2], bcc[2];
   SwitchLanes<D> sc_switch, bcc_switch;
+  D open_scale;
 };
 
 template <class D>
@@ -205,7 +206,7 @@ template <class D>
 ViewsLanes<D> broadcast(const SurfaceViews& v) {
   auto sw = [](const BranchSwitchView& s) { return SwitchLanes<D>{D(s.a), D(s.inv), D(s.b)}; };
   return {{broadcast<D>(v.sc[0]), broadcast<D>(v.sc[1])}, {broadcast<D>(v.bcc[0]), broadcast<D>(v.bcc[1])},
-          sw(v.sc_switch), sw(v.bcc_switch)};
+          sw(v.sc_switch), sw(v.bcc_switch), D(v.open_scale)};
 }
 
 template <class D>

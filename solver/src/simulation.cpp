@@ -34,6 +34,7 @@ std::string params_fingerprint(const SimulationParams& p) {
   w.put_string(o.table_path);
   if (o.table_extrapolation != TableExtrapolation::linear) w.put_string("table_extrapolation=hold_force");  // only when on
   if (o.branch_switch != BranchSwitch::ramp) w.put_string("branch_switch=jump");
+  if (o.z_extrapolation_branch != ZExtrapolationBranch::open_pores) w.put_string("z_extrapolation_branch=switched");
   w.put(p.temperature.start_K);
   for (const auto& s : p.temperature.segments) {
     w.put(static_cast<int>(s.kind));

@@ -111,7 +111,7 @@ BranchSwitchView SurfaceTable::switch_view(bool ramp) const {
 
 SurfacePoint SurfaceTable::at(double s, bool ramp) const {
   const BranchView v[2] = {branches[0].view(), branches.size() > 1 ? branches[1].view() : branches[0].view()};
-  const auto r = read_lattice(v, switch_view(ramp), s);
+  const auto r = read_lattice(v, switch_view(ramp), s, 0.0);
   return {r.X, r.F, r.out_of_range};
 }
 

@@ -45,8 +45,11 @@ template <class Views, class T>
   const T p = T(2.0) * ri * rj, m = ri + rj, d = T(1.0) / (p * m);
   const T r_star = p * p * d, inv_r_star = m * m * d;
   const T s = k.overlap ? neg_mul_add(m - rij, inv_r_star, T(2.0)) : rij * inv_r_star;
-  const auto p6 = read_lattice(views.sc, views.sc_switch, s);  // sc: its branches at s, switched
-  const auto p8 = read_lattice(views.bcc, views.bcc_switch, s);
+  // Each lattice: its branches at s, switched; at negative weight (Z > 8 for sc, Z < 6 for bcc)
+  // on its open branch when open_scale is 1e300 (ZExtrapolationBranch).
+  const T zero(0.0), one(1.0), scale(views.open_scale);
+  const auto p6 = read_lattice(views.sc, views.sc_switch, s, lane_min(lane_max((w - one) * scale, zero), one));
+  const auto p8 = read_lattice(views.bcc, views.bcc_switch, s, lane_min(lane_max((zero - w) * scale, zero), one));
   const T neck_ratio = mul_add(p8.X - p6.X, w, p6.X);
   const T fhat = mul_add(p8.F - p6.F, w, p6.F);
   // A table counts only where its weight is nonzero.
@@ -177,6 +180,7 @@ inline ContactLaw ContactLaw::at(const Material& m, const ModelOptions& o,
   ContactLaw law;
   law.tables = &t;
   law.views = SurfaceViews(t.sc, t.bcc, o.branch_switch == BranchSwitch::ramp);
+  if (o.z_extrapolation_branch == ZExtrapolationBranch::switched) law.views.open_scale = 0;
   if (o.table_extrapolation == TableExtrapolation::hold_force)
     for (BranchView* v : {&law.views.sc[0], &law.views.sc[1], &law.views.bcc[0], &law.views.bcc[1]})
       v->dF[0] = v->dF[1] = 0;

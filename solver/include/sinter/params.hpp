@@ -33,6 +33,13 @@ enum class TableExtrapolation { linear, hold_force };
 // docs/model-choices.md says why: a jump is crossed by some contact in nearly every step of a
 // disordered packing, and each crossing is an error of order dt.
 enum class BranchSwitch { ramp, jump };
+// For Z outside [6, 8] the blend extrapolates p6 + (p8 - p6) w with one lattice at negative
+// weight (bcc for Z < 6, sc for Z > 8). open_pores (default since model version 6): that lattice
+// is read on its open-pore branch (extended linearly past its data), because the difference
+// p8 - p6 would otherwise carry one lattice's pore closure into the trend with its sign
+// reversed: at psi60, bcc's closed branch makes Fhat < 0 (a repulsion) for Z <= 5 below s = 1.80.
+// switched: that lattice switches to its closed-pore branch like the other (model version 5).
+enum class ZExtrapolationBranch { open_pores, switched };
 
 struct ModelOptions {
   ModelVariant variant = ModelVariant::variable_z;
@@ -44,6 +51,7 @@ struct ModelOptions {
   std::string table_path;                    // empty: the shipped psi60 table
   TableExtrapolation table_extrapolation = TableExtrapolation::linear;
   BranchSwitch branch_switch = BranchSwitch::ramp;
+  ZExtrapolationBranch z_extrapolation_branch = ZExtrapolationBranch::open_pores;
 };
 
 // One piece of a temperature program: a ramp at rate_K_s up to target_K, or a hold of

@@ -108,16 +108,18 @@ struct BranchSwitchView {
 };
 
 // Two branches read at s and blended by the switch weight, in the number type T (as
-// read_branch). A blended value is out of range where either branch with nonzero weight is.
+// read_branch), the open-pore weight at least open_floor (1: the open branch alone). A blended
+// value is out of range where either branch with nonzero weight is.
 template <class T, class Mask>
 struct LatticeRead {
   T X, F;
   Mask out_of_range;
 };
 template <class View, class Switch, class T>
-[[gnu::always_inline]] inline auto read_lattice(const View (&b)[2], const Switch& sw, T s) {
+[[gnu::always_inline]] inline auto read_lattice(const View (&b)[2], const Switch& sw, T s, T open_floor) {
   const auto r0 = read_branch(b[0], s), r1 = read_branch(b[1], s);
-  const T u = lane_min(lane_max(mul_add(s - sw.a, sw.inv, sw.b), T(0.0)), T(1.0)), v = T(1.0) - u;
+  const T u = lane_max(lane_min(lane_max(mul_add(s - sw.a, sw.inv, sw.b), T(0.0)), T(1.0)), open_floor);
+  const T v = T(1.0) - u;
   // u r1 + (1 - u) r0: exactly one branch's value where u is 0 or 1.
   const T X = mul_add(r1.X, u, v * r0.X), F = mul_add(r1.F, u, v * r0.F);
   const auto out = mask_or(and_not(r0.in_range, v != T(0.0)), and_not(r1.in_range, u != T(0.0)));
@@ -142,6 +144,10 @@ struct SurfaceTable {
 struct SurfaceViews {
   BranchView sc[2], bcc[2];
   BranchSwitchView sc_switch, bcc_switch;
+  // The open-pore weight floor of a lattice at blend weight share x < 0 is min(1, -x open_scale):
+  // 1e300 reads a negatively weighted lattice on its open branch (ZExtrapolationBranch::
+  // open_pores), 0 switches it like the other.
+  double open_scale = 1e300;
   SurfaceViews() = default;
   SurfaceViews(const SurfaceTable& sc_table, const SurfaceTable& bcc_table, bool ramp = true);
 };
