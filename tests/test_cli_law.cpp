@@ -1,5 +1,6 @@
 // `sinter law` prints the law the solver uses: at Z = 6 and 8 the shipped sc and bcc tables.
 #include <sstream>
+#include <vector>
 
 #include "sinter/tables.hpp"
 #include "test_campaign_util.hpp"
@@ -57,4 +58,32 @@ TEST(CliLaw, HoldForceHoldsTheBccForceBelowItsTrustedEnd) {
   const Result bad = run_sinter({"law", "--extrapolation", "hold"}, t.path);
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.err.find("--extrapolation"), std::string::npos) << bad.err;
+}
+
+// --z-extrapolation-branch: at Z = 4 just below bcc's switch the default pulls (F̂ > 0), the
+// version-5 law (switched) pushes (F̂ < 0: -1.28 and -1.00 at psi60); an unknown value is refused by name.
+TEST(CliLaw, ZExtrapolationBranchKeepsTheLowZForcePulling) {
+  TempDir t("law_zbranch");
+  auto fhat = [&](const char* branch) {
+    const Result r = run_sinter({"law", "--z", "4", "--s-min", "1.785", "--s-max", "1.795", "--points", "2",
+                                 "--z-extrapolation-branch", branch}, t.path);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    std::istringstream in(r.out);
+    std::string line;
+    std::getline(in, line);
+    std::vector<double> f;
+    while (std::getline(in, line)) {
+      double z, s, por, w, X, F;
+      int oor;
+      EXPECT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%d", &z, &s, &por, &w, &X, &F, &oor), 7) << line;
+      f.push_back(F);
+    }
+    EXPECT_EQ(f.size(), 2u);
+    return f;
+  };
+  for (double F : fhat("open_pores")) EXPECT_GT(F, 1.5);
+  for (double F : fhat("switched")) EXPECT_LT(F, -0.5);
+  const Result bad = run_sinter({"law", "--z-extrapolation-branch", "open"}, t.path);
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("z_extrapolation_branch"), std::string::npos) << bad.err;
 }
