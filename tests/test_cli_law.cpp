@@ -7,6 +7,27 @@
 
 using namespace sinter::campaign::testing;
 
+namespace {
+struct LawRow {
+  double z, s, porosity, weight, X, F;
+  int out_of_range;
+};
+// The rows of `sinter law`'s CSV after its header (a malformed row fails the test).
+std::vector<LawRow> law_rows(const std::string& out) {
+  std::istringstream in(out);
+  std::string line;
+  std::getline(in, line);
+  std::vector<LawRow> rows;
+  while (std::getline(in, line)) {
+    LawRow r{};
+    EXPECT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%d", &r.z, &r.s, &r.porosity, &r.weight, &r.X, &r.F,
+                          &r.out_of_range), 7) << line;
+    rows.push_back(r);
+  }
+  return rows;
+}
+}  // namespace
+
 TEST(CliLaw, PrintsTheShippedTablesAtZ6AndZ8AndTheBlendBetween) {
   TempDir t("law");
   const Result r = run_sinter({"law", "--z", "6,7,8", "--s-min", "1.85", "--s-max", "2.0", "--points", "4"}, t.path);
@@ -43,15 +64,10 @@ TEST(CliLaw, HoldForceHoldsTheBccForceBelowItsTrustedEnd) {
     const Result r = run_sinter({"law", "--z", "8", "--s-min", "1.6", "--s-max", "1.7", "--points", "2",
                                  "--extrapolation", treatment}, t.path);
     EXPECT_EQ(r.exit_code, 0) << r.err;
-    std::istringstream in(r.out);
-    std::string line;
-    std::getline(in, line);
-    std::getline(in, line);
-    double z, s, por, w, X, F;
-    int oor;
-    EXPECT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%d", &z, &s, &por, &w, &X, &F, &oor), 7) << line;
-    EXPECT_EQ(oor, 1);
-    return F;
+    const std::vector<LawRow> rows = law_rows(r.out);
+    EXPECT_EQ(rows.size(), 2u);
+    EXPECT_EQ(rows.at(0).out_of_range, 1);
+    return rows.at(0).F;
   };
   EXPECT_NEAR(fhat_at_16("hold_force"), f_end, 1e-7 * f_end);
   EXPECT_GT(fhat_at_16("linear"), 2 * f_end);
@@ -68,16 +84,8 @@ TEST(CliLaw, ZExtrapolationBranchKeepsTheLowZForcePulling) {
     const Result r = run_sinter({"law", "--z", "4", "--s-min", "1.785", "--s-max", "1.795", "--points", "2",
                                  "--z-extrapolation-branch", branch}, t.path);
     EXPECT_EQ(r.exit_code, 0) << r.err;
-    std::istringstream in(r.out);
-    std::string line;
-    std::getline(in, line);
     std::vector<double> f;
-    while (std::getline(in, line)) {
-      double z, s, por, w, X, F;
-      int oor;
-      EXPECT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%d", &z, &s, &por, &w, &X, &F, &oor), 7) << line;
-      f.push_back(F);
-    }
+    for (const LawRow& row : law_rows(r.out)) f.push_back(row.F);
     EXPECT_EQ(f.size(), 2u);
     return f;
   };
