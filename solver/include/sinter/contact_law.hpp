@@ -47,9 +47,9 @@ template <class Views, class T>
   const T s = k.overlap ? neg_mul_add(m - rij, inv_r_star, T(2.0)) : rij * inv_r_star;
   // Each lattice: its branches at s, switched; at negative weight (Z > 8 for sc, Z < 6 for bcc)
   // on its open branch when open_scale is 1e300 (ZExtrapolationBranch).
-  const T zero(0.0), one(1.0), scale(views.open_scale);
-  const auto p6 = read_lattice(views.sc, views.sc_switch, s, lane_min(lane_max((w - one) * scale, zero), one));
-  const auto p8 = read_lattice(views.bcc, views.bcc_switch, s, lane_min(lane_max((zero - w) * scale, zero), one));
+  const T scale(views.open_scale);
+  const auto p6 = read_lattice(views.sc, views.sc_switch, s, clamp01((w - T(1.0)) * scale));
+  const auto p8 = read_lattice(views.bcc, views.bcc_switch, s, clamp01((T(0.0) - w) * scale));
   const T neck_ratio = mul_add(p8.X - p6.X, w, p6.X);
   const T fhat = mul_add(p8.F - p6.F, w, p6.F);
   // A table counts only where its weight is nonzero.

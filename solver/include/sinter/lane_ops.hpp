@@ -15,6 +15,11 @@ inline double neg_mul_add(double a, double b, double c) { return c - a * b; }  /
 // maxpd / minpd order: the second operand when unordered (NaN), as the lanes do.
 inline double lane_max(double a, double b) { return a > b ? a : b; }
 inline double lane_min(double a, double b) { return a < b ? a : b; }
+// x clamped to [0, 1] (0 for NaN, by lane_max's order); for doubles and lanes alike.
+template <class T>
+T clamp01(T x) {
+  return lane_min(lane_max(x, T(0.0)), T(1.0));
+}
 inline bool mask_and(bool a, bool b) { return a && b; }
 inline bool mask_or(bool a, bool b) { return a || b; }
 inline bool and_not(bool a, bool b) { return !a && b; }  // (not a) and b

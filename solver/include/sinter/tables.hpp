@@ -118,7 +118,7 @@ struct LatticeRead {
 template <class View, class Switch, class T>
 [[gnu::always_inline]] inline auto read_lattice(const View (&b)[2], const Switch& sw, T s, T open_floor) {
   const auto r0 = read_branch(b[0], s), r1 = read_branch(b[1], s);
-  const T u = lane_max(lane_min(lane_max(mul_add(s - sw.a, sw.inv, sw.b), T(0.0)), T(1.0)), open_floor);
+  const T u = lane_max(clamp01(mul_add(s - sw.a, sw.inv, sw.b)), open_floor);
   const T v = T(1.0) - u;
   // u r1 + (1 - u) r0: exactly one branch's value where u is 0 or 1.
   const T X = mul_add(r1.X, u, v * r0.X), F = mul_add(r1.F, u, v * r0.F);
