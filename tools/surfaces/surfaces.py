@@ -15,8 +15,11 @@ import concurrent.futures
 import csv
 import datetime
 import math
+import multiprocessing
 import os
 import re
+import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -117,17 +120,56 @@ def script(mesh, refine, use_newton=None):
 
 def run_evolver(mesh, refine, use_newton=None):
     with tempfile.TemporaryDirectory(prefix="sinter-se-") as tmp:
+        _scratch.add(tmp)
         fe, cmd = os.path.join(tmp, "cell.fe"), os.path.join(tmp, "run.cmd")
         with open(fe, "w") as f:
             f.write(mesh.datafile())
         with open(cmd, "w") as f:
             f.write(script(mesh, refine, use_newton))
-        p = subprocess.run([EVOLVER, "-x", "-f", cmd, fe], capture_output=True, text=True,
-                           stdin=subprocess.DEVNULL, timeout=3600)
-    if p.returncode != 0 and "E0 " not in p.stdout:
+        # Evolver ignores SIGTERM and SIGINT: it runs in its own session and is killed with
+        # SIGKILL when this process stops for any reason (a signal, a timeout, an error).
+        p = subprocess.Popen([EVOLVER, "-x", "-f", cmd, fe], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             stdin=subprocess.DEVNULL, text=True, start_new_session=True)
+        _children.add(p)
+        try:
+            stdout, stderr = p.communicate(timeout=3600)
+        except BaseException:
+            p.kill()
+            p.wait()
+            raise
+        finally:
+            _children.discard(p)
+            _scratch.discard(tmp)
+    if p.returncode != 0 and "E0 " not in stdout:
         raise RuntimeError(f"{EVOLVER} failed on {mesh.lattice}/{mesh.branch} s = {mesh.s}:\n"
-                           + p.stdout[-2000:] + p.stderr[-2000:])
-    return p.stdout
+                           + stdout[-2000:] + stderr[-2000:])
+    return stdout
+
+
+_children = set()  # the Evolver processes this process is waiting for
+_scratch = set()   # and their directories
+
+
+def stop_on_sigterm():
+    """On SIGTERM or SIGINT: kill this process's Evolver, remove its scratch directory, terminate
+    the workers of a pool (each does the same) and exit at once. Not through an exception: a pool
+    worker would take the next point, and a pool whose workers die can hang in its shutdown. A
+    table's CSV is rewritten after each point, so what it holds stays whole. Set before a pool
+    forks, so its workers inherit it."""
+    def handler(signum, frame):
+        for c in list(_children):
+            c.kill()
+            c.wait()
+        for d in list(_scratch):
+            shutil.rmtree(d, ignore_errors=True)
+        workers = multiprocessing.active_children()
+        for c in workers:
+            c.terminate()
+        for c in workers:
+            c.join(10)
+        os._exit(128 + signum)
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)
 
 
 def evolver_version():
@@ -479,6 +521,7 @@ def main(argv):
     c.add_argument("new")
     c.add_argument("ref")
     a = ap.parse_args(argv)
+    stop_on_sigterm()  # set before any pool forks, so its workers inherit it
     if a.cmd == "point":
         row = compute_point(a.lattice, a.branch, a.s, a.psi, a.refine)
         cols = [c for c in COLUMNS if c not in ("evolver", "generated")]

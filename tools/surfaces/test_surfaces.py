@@ -1,11 +1,15 @@
 #!/usr/bin/env python3
 """Coarse, fast check of the generator (CTest: surfaces.coarse_psi60): two sc cells at refinement 2
 and the bcc wedge at refinement 1 against the shipped psi60.csv (refinement 4), and two bcc
-closed-pore cells at refinement 1 against refinement 3. About 30 s of CPU."""
+closed-pore cells at refinement 1 against refinement 3; and SIGTERM stopping the generator's Evolver
+processes (with a stand-in for Evolver). About 30 s of CPU."""
 import os
 import shutil
+import signal
+import subprocess
 import sys
 import tempfile
+import time
 import unittest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -91,6 +95,68 @@ class CoarsePsi60(unittest.TestCase):
                 surfaces.main(["merge", a, SHIPPED, "--out", out])
             self.assertIn("bcc/closed_pores/1.7700 is in both", str(e.exception))
             self.assertFalse(os.path.exists(out))
+
+
+# A stand-in for Evolver that, like Evolver, ignores SIGTERM and SIGINT: it records its pid and
+# its working files' directory, then sleeps.
+FAKE_EVOLVER = """#!/usr/bin/env python3
+import os, signal, sys, time
+if "-V" in sys.argv:
+    print("Surface Evolver, Version fake, test"); sys.exit(0)
+signal.signal(signal.SIGTERM, signal.SIG_IGN); signal.signal(signal.SIGINT, signal.SIG_IGN)
+with open(os.environ["FAKE_EVOLVER_LOG"], "a") as f:
+    f.write(f"{os.getpid()} {os.path.dirname(sys.argv[-1])}\\n")
+time.sleep(120)
+"""
+
+
+def alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as f:  # a zombie is dead but not yet reaped
+        return f.read().split(")")[-1].split()[0] != "Z"
+
+
+class StopsItsEvolver(unittest.TestCase):
+    """SIGTERM to the generator, one point or a pool of two, leaves no Evolver running and no
+    scratch directory behind (Evolver itself ignores SIGTERM)."""
+
+    def run_and_stop(self, args, evolvers):
+        with tempfile.TemporaryDirectory() as d:
+            fake, log = os.path.join(d, "evolver"), os.path.join(d, "started")
+            with open(fake, "w") as f:
+                f.write(FAKE_EVOLVER)
+            os.chmod(fake, 0o755)
+            env = dict(os.environ, SINTER_EVOLVER=fake, FAKE_EVOLVER_LOG=log)
+            p = subprocess.Popen([sys.executable, os.path.join(HERE, "surfaces.py")] + [a.format(dir=d) for a in args],
+                                 env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            started = []
+            for _ in range(300):  # up to 30 s for the stand-ins to start
+                if os.path.exists(log):
+                    with open(log) as f:
+                        started = [line.split() for line in f.read().splitlines()]
+                if len(started) >= evolvers:
+                    break
+                time.sleep(0.1)
+            self.assertEqual(len(started), evolvers)
+            p.send_signal(signal.SIGTERM)
+            self.assertEqual(p.wait(timeout=30), 128 + signal.SIGTERM)
+            for pid, scratch in started:
+                for _ in range(50):
+                    if not alive(int(pid)):
+                        break
+                    time.sleep(0.1)
+                self.assertFalse(alive(int(pid)), f"Evolver {pid} still running")
+                self.assertFalse(os.path.exists(scratch), scratch)
+
+    def test_one_point(self):
+        self.run_and_stop(["point", "--lattice", "sc", "--s", "1.9", "--psi", "60"], 1)
+
+    def test_a_pool_of_two(self):
+        self.run_and_stop(["table", "--psi", "60", "--refine", "1", "--jobs", "2",
+                           "--grid", "sc/open_pores=1.90:1.95", "--out", "{dir}/table.csv"], 2)
 
 
 if __name__ == "__main__":
