@@ -144,56 +144,13 @@ TEST(EquilibriumTables, BccClosedPoreBranchIsSwitchedLikeSc) {
   const double f_knot = Material{}.surface_energy_J_m2 * R * 11.2;
   EXPECT_NEAR(law.evaluate(R, R, 1.775 * R, 8, 8).sintering_force_N, f_knot, 1e-9 * f_knot);
   EXPECT_FALSE(law.evaluate(R, R, 1.775 * R, 8, 8).out_of_range);
-  // A closed row at the first open row's s is refused: no interval to switch over, no overlap.
+  // Overlapping branches are refused: a closed row above the first open trusted row.
   std::ofstream(tmp.file("psi60-bcc-closed.csv"), std::ios::app) << "bcc,8,60.0,1.81,closed_pores,0.5,9,,,,1,,\n";
   try {
     load_equilibrium_surfaces(tmp.file("psi60-bcc-closed.csv"));
     FAIL() << "no error";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("bcc branches overlap"), std::string::npos) << e.what();
-  }
-}
-
-// The shipped table with bcc's untrusted closed row at 1.80 left out and an open row added at
-// s_open (below the last closed row, 1.795, so the branches overlap), the closed row at 1.795
-// trusted or not.
-std::string table_with_overlap(const sinter::test::TempDir& dir, double s_open, bool closed_end_trusted) {
-  std::ifstream in(shipped_table_path(60));
-  std::stringstream text;
-  for (std::string line; std::getline(in, line);) {
-    if (line.rfind("bcc,8,60.0,1.8000,closed_pores,", 0) == 0) continue;
-    if (!closed_end_trusted && line.rfind("bcc,8,60.0,1.7950,closed_pores,", 0) == 0) line = "bcc,8,60.0,1.7950,closed_pores,0.56078,9.86077,,,,0,,";
-    if (line.rfind("bcc,8,60.0,1.8100,open_pores,", 0) == 0)  // rows in ascending s within a branch
-      text << "bcc,8,60.0," << s_open << ",open_pores,0.6168,4.50,,,,1,,\n";
-    text << line << "\n";
-  }
-  const std::string path = dir.file("psi60-overlap.csv");
-  std::ofstream(path) << text.str();
-  return path;
-}
-
-TEST(EquilibriumTables, OverlappingBranchesSwitchOverTheirOverlap) {
-  const sinter::test::TempDir tmp;
-  const EquilibriumSurfaces t = load_equilibrium_surfaces(table_with_overlap(tmp, 1.79, true));
-  const SurfaceBranch &closed = t.bcc.branches[0], &open = t.bcc.branches[1];
-  EXPECT_EQ(t.bcc.switch_lo, 1.79);  // the first open row
-  EXPECT_EQ(t.bcc.switch_hi, 1.795);  // the last closed row
-  EXPECT_EQ(open.lo(), 1.79);
-  EXPECT_EQ(t.bcc(1.79).Fhat, closed(1.79).Fhat);
-  EXPECT_NEAR(t.bcc(1.795).Fhat, open(1.795).Fhat, 1e-12);
-  EXPECT_NEAR(t.bcc(1.7925).Fhat, 0.5 * (closed(1.7925).Fhat + open(1.7925).Fhat), 1e-12);
-  EXPECT_NEAR(t.bcc(1.79).Fhat, 10.20584, 1e-9 * 10.2);  // the closed row there, read back
-  // Both branches are trusted over the whole overlap, so nothing from 1.78 on is out of range.
-  for (double s = 1.78; s <= 2.06; s += 0.0005) EXPECT_FALSE(t.bcc(s).out_of_range) << s;
-  EXPECT_NEAR(t.bcc.s_jump(), 1.7925, 1e-12);
-  EXPECT_FALSE(t.bcc.at(t.bcc.s_jump(), false).out_of_range);
-  // An overlap that ends on an untrusted row would read a branch outside its data: refused.
-  try {
-    load_equilibrium_surfaces(table_with_overlap(tmp, 1.79, false));
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("bcc branches overlap in s where one of them is not trusted"), std::string::npos)
-        << e.what();
   }
 }
 

@@ -196,19 +196,10 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
       // The branch switch lies between the last closed-pore row and the first open-pore row of
       // the data, trusted or not (psi60 sc: 1.71 and 1.72, so s_jump = 1.715 as its README states):
       // the table's rows say which branch is the equilibrium at each s, and nothing in between.
-      // Where the branches overlap instead (psi60 bcc: open rows from 1.80, closed rows to 1.805,
-      // both states converged there), the switch is spread over the overlap, and both branches
-      // must be trusted on all of it: the open state is followed while both exist.
-      const double closed_last = all_s[name + "/closed_pores"].second, open_first = all_s[name + "/open_pores"].first;
-      t.switch_lo = std::min(closed_last, open_first);
-      t.switch_hi = std::max(closed_last, open_first);
-      const bool gap_ok = closed_last <= open_first && t.s_jump() > t.branches[0].hi() - 1e-12 &&
-                          t.s_jump() < t.branches[1].lo();
-      const bool overlap_ok = closed_last > open_first && t.branches[0].hi() >= closed_last - 1e-12 &&
-                              t.branches[1].lo() <= open_first + 1e-12;
-      if (!gap_ok && !overlap_ok)
-        throw InputError(path + ": " + name + " branches overlap in s" +
-                         (closed_last > open_first ? " where one of them is not trusted" : ""));
+      t.switch_lo = all_s[name + "/closed_pores"].second;
+      t.switch_hi = all_s[name + "/open_pores"].first;
+      if (!(t.switch_lo <= t.switch_hi && t.s_jump() > t.branches[0].hi() - 1e-12 && t.s_jump() < t.branches[1].lo()))
+        throw InputError(path + ": " + name + " branches overlap in s");
     } else {
       t.branches.push_back(branch(name + "/open_pores"));
     }

@@ -9,9 +9,7 @@
 //    the force between the last closed-pore row and the first open-pore row of the data (1.71
 //    and 1.72); the switch is spread linearly over that interval (the data do not place it
 //    closer), or kept as a jump at its midpoint s_jump = 1.715 (model.branch_switch = jump);
-//    a table may give bcc a closed-pore branch too, switched the same way; where a lattice's
-//    branches overlap (rows of both, trusted, over an interval) the switch is spread over the
-//    overlap instead;
+//    a table may give bcc a closed-pore branch too, switched the same way;
 //  - beyond a branch's trusted range the value is extrapolated linearly with the end slope and
 //    the evaluation is flagged out of range (counted by the caller); below s = kHoldBelowS the
 //    value is held at its extrapolation there (an overlap of half R* and more: no neck left).
@@ -129,7 +127,7 @@ template <class View, class Switch, class T>
 }
 
 // One lattice: one or two branches, switched between the last row of branch 0 (closed pores)
-// and the first row of branch 1 (open pores), whichever comes first in s, s_jump their midpoint.
+// and the first row of branch 1 (open pores), s_jump their midpoint.
 struct SurfaceTable {
   int z = 0;
   std::vector<SurfaceBranch> branches;
