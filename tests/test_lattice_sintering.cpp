@@ -97,7 +97,11 @@ INSTANTIATE_TEST_SUITE_P(Lattices, LatticeSintering,
                                            LatticeCase{"sc_psi45", false, 6, 0.74, StepControl::strain, 45},
                                            LatticeCase{"bcc_psi45", true, 8, 0.88, StepControl::strain, 45},
                                            LatticeCase{"sc_psi75", false, 6, 0.74, StepControl::strain, 75},
-                                           LatticeCase{"bcc_psi75", true, 8, 0.87, StepControl::strain, 75}),
+                                           LatticeCase{"bcc_psi75", true, 8, 0.87, StepControl::strain, 75},
+                                           // psi75 bcc through its pore closure: the ramp over s =
+                                           // 1.81-1.80 (density 0.918-0.949), stop at 0.955 (s =
+                                           // 1.786, closed pores trusted from 1.78), as psi60's.
+                                           LatticeCase{"bcc_psi75_closed_pores", true, 8, 0.955, StepControl::strain, 75, 1e-4}),
                          [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace
