@@ -93,7 +93,7 @@ INSTANTIATE_TEST_SUITE_P(Lattices, LatticeSintering,
                                                        StepControl::error, 60, 5e-5},
                                            // Other shipped angles: stop inside each table's trusted
                                            // range (sc open from s = 1.77, density 0.755, at both;
-                                           // bcc from 1.79 / 1.83, density 0.949 / 0.888).
+                                           // bcc open from 1.79 / 1.82, density 0.949 / 0.903).
                                            LatticeCase{"sc_psi45", false, 6, 0.74, StepControl::strain, 45},
                                            LatticeCase{"bcc_psi45", true, 8, 0.88, StepControl::strain, 45},
                                            LatticeCase{"sc_psi75", false, 6, 0.74, StepControl::strain, 75},
