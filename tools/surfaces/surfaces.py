@@ -436,11 +436,15 @@ def compute_point_args(t):
 
 
 def write_csv(rows, path):
-    with open(path, "w", newline="") as f:
+    # Written beside and renamed over: a table rewritten after every point is whole on disk even
+    # when a signal stops the generator mid-write.
+    tmp = f"{path}.part"
+    with open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
         w.writeheader()
         for r in rows:
             w.writerow(r)
+    os.replace(tmp, path)
 
 
 def write_refinement(rows, levels, path):
@@ -451,7 +455,8 @@ def write_refinement(rows, levels, path):
         by.setdefault((r["lattice"], r["branch"], r["s"]), {})[r["refine"]] = r
     cols = ["lattice", "branch", "s", "refine", "vertices", "X", "Fhat_energy",
             "Fhat_force_balance", "rel_disagreement", "trusted", "err_X", "err_Fhat_energy"]
-    with open(path, "w", newline="") as f:
+    tmp = f"{path}.part"
+    with open(tmp, "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(cols)
         for key, lv in by.items():
@@ -463,6 +468,7 @@ def write_refinement(rows, levels, path):
                 if nxt and r.get("X") and nxt.get("X"):
                     err = [f"{abs(float(r[c]) / float(nxt[c]) - 1):.2e}" for c in ("X", "Fhat_energy")]
                 w.writerow([*key, L] + [r.get(c, "") for c in cols[4:10]] + err)
+    os.replace(tmp, path)
 
 
 def read_csv(path):
