@@ -298,12 +298,13 @@ TEST(ContactLaw, NegativelyWeightedLatticeIsReadOnItsOpenBranch) {
   for (double z : {4.0, 10.0}) EXPECT_EQ(fhat(open, 1.9, z), fhat(switched, 1.9, z)) << z;
   // The sintering force pulls (Fhat > 0) at every Z <= 6 and s the law reads above its hold
   // point, on the shipped psi60 table, and on psi75's, whose bcc has a closed branch too.
-  for (double z = 1; z <= 6; z += 0.5)
-    for (double s = 1.5; s <= 2.06; s += 0.001) ASSERT_GT(fhat(open, s, z), 0) << "Z " << z << " s " << s;
-  const ContactLaw open75 = ContactLaw::at(m, ModelOptions{}, shipped_equilibrium_surfaces(75), 1500, 6);
+  auto pulls_everywhere = [&](const ContactLaw& law, const char* table) {
+    for (double z = 1; z <= 6; z += 0.5)
+      for (double s = 1.5; s <= 2.06; s += 0.001) ASSERT_GT(fhat(law, s, z), 0) << table << " Z " << z << " s " << s;
+  };
+  pulls_everywhere(open, "psi60");
   ASSERT_EQ(shipped_equilibrium_surfaces(75).bcc.branches.size(), 2u);
-  for (double z = 1; z <= 6; z += 0.5)
-    for (double s = 1.5; s <= 2.06; s += 0.001) ASSERT_GT(fhat(open75, s, z), 0) << "psi75 Z " << z << " s " << s;
+  pulls_everywhere(ContactLaw::at(m, ModelOptions{}, shipped_equilibrium_surfaces(75), 1500, 6), "psi75");
 }
 
 TEST(Tables, ShippedAnglesAreTheFilesAndOthersAreRefusedByName) {

@@ -12,6 +12,7 @@ library and the Debian package evolver-nox only.
 """
 import argparse
 import concurrent.futures
+import contextlib
 import csv
 import datetime
 import math
@@ -118,6 +119,10 @@ def script(mesh, refine, use_newton=None):
     return "\n".join(out) + "\n"
 
 
+_children = set()  # the Evolver processes this process is waiting for
+_scratch = set()   # and their directories
+
+
 def run_evolver(mesh, refine, use_newton=None):
     with tempfile.TemporaryDirectory(prefix="sinter-se-") as tmp:
         _scratch.add(tmp)
@@ -145,9 +150,6 @@ def run_evolver(mesh, refine, use_newton=None):
                            + stdout[-2000:] + stderr[-2000:])
     return stdout
 
-
-_children = set()  # the Evolver processes this process is waiting for
-_scratch = set()   # and their directories
 
 
 def stop_on_sigterm():
@@ -435,16 +437,22 @@ def compute_point_args(t):
                 "s": f"{s:.4f}", "branch": branch, "refine": refine, "trusted": 0, "topology_ok": 0}
 
 
-def write_csv(rows, path):
-    # Written beside and renamed over: a table rewritten after every point is whole on disk even
-    # when a signal stops the generator mid-write.
+@contextlib.contextmanager
+def whole_file(path):
+    """Open path for writing beside it and rename over it when done: a file rewritten after every
+    point is whole on disk even when a signal stops the generator mid-write."""
     tmp = f"{path}.part"
     with open(tmp, "w", newline="") as f:
+        yield f
+    os.replace(tmp, path)
+
+
+def write_csv(rows, path):
+    with whole_file(path) as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
         w.writeheader()
         for r in rows:
             w.writerow(r)
-    os.replace(tmp, path)
 
 
 def write_refinement(rows, levels, path):
@@ -455,8 +463,7 @@ def write_refinement(rows, levels, path):
         by.setdefault((r["lattice"], r["branch"], r["s"]), {})[r["refine"]] = r
     cols = ["lattice", "branch", "s", "refine", "vertices", "X", "Fhat_energy",
             "Fhat_force_balance", "rel_disagreement", "trusted", "err_X", "err_Fhat_energy"]
-    tmp = f"{path}.part"
-    with open(tmp, "w", newline="") as f:
+    with whole_file(path) as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(cols)
         for key, lv in by.items():
@@ -468,7 +475,6 @@ def write_refinement(rows, levels, path):
                 if nxt and r.get("X") and nxt.get("X"):
                     err = [f"{abs(float(r[c]) / float(nxt[c]) - 1):.2e}" for c in ("X", "Fhat_energy")]
                 w.writerow([*key, L] + [r.get(c, "") for c in cols[4:10]] + err)
-    os.replace(tmp, path)
 
 
 def read_csv(path):
