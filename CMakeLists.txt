@@ -36,7 +36,7 @@ if(SINTER_BUILD_FUZZ)
 endif()
 
 # Model version: part of every run's identity (campaign/). Bump when the physics changes results.
-set(SINTER_MODEL_VERSION "6")  # 3: error-controlled steps, lever arms clamped; 4: CG tolerance 1e-3; 5: branch switch ramp; 6: Z extrapolation on open branches
+set(SINTER_MODEL_VERSION "7")  # 3: error-controlled steps, lever arms clamped; 4: CG tolerance 1e-3; 5: branch switch ramp; 6: Z extrapolation on open branches; 7: rotational drag 1e-4
 # Where the shipped data tables live at run time (build tree first, then the install prefix).
 set(SINTER_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/solver/data")
 

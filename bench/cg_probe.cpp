@@ -14,6 +14,7 @@
 #include "sinter/contact_law.hpp"
 #include "sinter/neighbor_list.hpp"
 #include "sinter/params.hpp"
+#include "probe_system.hpp"
 #include "sinter/quasi_static.hpp"
 #include "sinter/tables.hpp"
 
@@ -25,19 +26,10 @@ int main(int argc, char** argv) {
   const int delay = argc > 2 ? std::atoi(argv[2]) : 10;
   const SimulationParams p;
   const double T = argc > 3 ? std::atof(argv[3]) + 273.15 : p.temperature.start_K;
-  NeighborList nl;
-  double rmax = 0;
-  for (double r : c.radius_m) rmax = std::max(rmax, r);
-  nl.build(c.position_m, c.radius_m, c.box_m, p.model.contact_eta, 0.05 * rmax, 1);
-  std::vector<ContactGeometry> contacts;
-  nl.find_contacts(c.position_m, c.radius_m, c.box_m, contacts, 1);
-  std::vector<int> z(c.size(), 0);
-  for (const auto& g : contacts) ++z[g.i], ++z[g.j];
-  const double mean_z = 2.0 * contacts.size() / c.size();
-  const ContactLaw law = ContactLaw::at(p.material, p.model, shipped_equilibrium_surfaces(), T, mean_z);
-  QuasiStaticSystem sys;
-  sys.assemble(contacts, c.radius_m, z, law, std::pow(c.box_m, 3), 0, p.quasi_static.background_drag,
-               Preconditioner::block_jacobi, 1);
+  bench::ProbeSystem ps;
+  bench::assemble_probe(c, p, T, 1, ps);
+  const double mean_z = ps.mean_z;
+  const QuasiStaticSystem& sys = ps.sys;
   std::printf("packing %s N %zu Z %.3f\n", argv[1], c.size(), mean_z);
 
   Eigen::VectorXd ref;

@@ -2,11 +2,16 @@
 // the sparse Cholesky its analysis, factorisation, fill and memory. Prints one line per method.
 //   precond_probe PACKING.sinp [tolerance=1e-4] [threads=1] [methods=bj,chol,amg]
 // amg variants by environment: AMG_SMOOTH=0|1, AMG_SWEEPS, AMG_COARSE, AMG_THETA.
+// PROBE_DRAG, PROBE_ROT: quasi_static.background_drag and .rotational_drag (default: the solver's).
+// cluster_jacobi (method cbj) by environment: CBJ_Z (default 2), CBJ_CAP (default 8).
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 
+#include <numeric>
+
+#include <Eigen/Dense>
 #include <Eigen/IterativeLinearSolvers>
 
 #include "aggregation_preconditioner.hpp"
@@ -15,6 +20,7 @@
 #include "sinter/contact_law.hpp"
 #include "sinter/neighbor_list.hpp"
 #include "sinter/params.hpp"
+#include "probe_system.hpp"
 #include "sinter/quasi_static.hpp"
 #include "sinter/tables.hpp"
 
@@ -38,27 +44,83 @@ struct IncompleteCholeskyPc : ParticlePreconditioner {
   }
 };
 
+// Block-Jacobi over clusters: particles joined along contacts where either end has Z <= zmax
+// (up to `cap` particles per cluster); each cluster's diagonal block of K inverted exactly
+// (dense Cholesky), the other particles keep their 6x6 blocks. Targets the floppy modes of
+// low-coordination groups (dimers, trimers hanging off the network: benchmarks 13).
+struct ClusterJacobiPc : ParticlePreconditioner {
+  long n = 0;
+  std::vector<std::vector<int>> clusters;  // particle indices, ascending
+  std::vector<Eigen::LLT<Eigen::MatrixXd>> blocks;
+  long largest = 0, joined = 0;
+  bool ready() const override { return n > 0; }
+  long dofs() const override { return n; }
+  void setup(const Eigen::SparseMatrix<double>& K_lower, const std::vector<ContactGeometry>& contacts,
+             const std::vector<int>& z, int zmax, int cap) {
+    const int np = static_cast<int>(z.size());
+    n = 6L * np;
+    std::vector<int> root(np), size(np, 1);
+    std::iota(root.begin(), root.end(), 0);
+    auto find = [&](int a) { while (root[a] != a) a = root[a] = root[root[a]]; return a; };
+    for (const auto& g : contacts) {
+      if (std::min(z[g.i], z[g.j]) > zmax) continue;
+      int a = find(g.i), b = find(g.j);
+      if (a == b || size[a] + size[b] > cap) continue;
+      if (size[a] < size[b]) std::swap(a, b);
+      root[b] = a, size[a] += size[b];
+    }
+    std::vector<int> id(np, -1);
+    for (int i = 0; i < np; ++i) {
+      const int r = find(i);
+      if (id[r] < 0) id[r] = static_cast<int>(clusters.size()), clusters.emplace_back();
+      clusters[id[r]].push_back(i);
+    }
+    const Eigen::SparseMatrix<double> K = K_lower.selfadjointView<Eigen::Lower>();
+    std::vector<int> local(np, -1);
+    for (const auto& c : clusters) {
+      largest = std::max<long>(largest, c.size());
+      if (c.size() > 1) joined += c.size();
+      for (std::size_t k = 0; k < c.size(); ++k) local[c[k]] = static_cast<int>(k);
+      Eigen::MatrixXd B = Eigen::MatrixXd::Zero(6 * c.size(), 6 * c.size());
+      for (std::size_t k = 0; k < c.size(); ++k)
+        for (int a = 0; a < 6; ++a)
+          for (Eigen::SparseMatrix<double>::InnerIterator it(K, 6 * c[k] + a); it; ++it) {
+            const int other = static_cast<int>(it.row() / 6);
+            if (local[other] < 0 || find(other) != find(c[0])) continue;
+            B(6 * local[other] + it.row() % 6, 6 * k + a) = it.value();
+          }
+      blocks.emplace_back(B);
+      for (int i : c) local[i] = -1;
+    }
+  }
+  void solve(const double* r, double* z) const override {
+    for (std::size_t c = 0; c < clusters.size(); ++c) {
+      const auto& members = clusters[c];
+      Eigen::VectorXd rc(6 * members.size());
+      for (std::size_t k = 0; k < members.size(); ++k)
+        rc.segment<6>(6 * k) = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(r + 6 * members[k]);
+      const Eigen::VectorXd zc = blocks[c].solve(rc);
+      for (std::size_t k = 0; k < members.size(); ++k)
+        Eigen::Map<Eigen::Matrix<double, 6, 1>>(z + 6 * members[k]) = zc.segment<6>(6 * k);
+    }
+  }
+};
+
 int main(int argc, char** argv) {
   if (argc < 2) return std::fprintf(stderr, "usage: precond_probe PACKING [tol] [threads] [methods]\n"), 2;
   const Configuration c = read_configuration(argv[1]);
   const double tol = argc > 2 ? std::atof(argv[2]) : 1e-4;
   const int threads = argc > 3 ? std::atoi(argv[3]) : 1;
   const std::string methods = argc > 4 ? argv[4] : "bj,chol";
-  const SimulationParams p;
-  NeighborList nl;
-  double rmax = 0;
-  for (double r : c.radius_m) rmax = std::max(rmax, r);
-  nl.build(c.position_m, c.radius_m, c.box_m, p.model.contact_eta, 0.05 * rmax, threads);
-  std::vector<ContactGeometry> contacts;
-  nl.find_contacts(c.position_m, c.radius_m, c.box_m, contacts, threads);
-  std::vector<int> z(c.size(), 0);
-  for (const auto& g : contacts) ++z[g.i], ++z[g.j];
-  const double mean_z = 2.0 * contacts.size() / c.size();
-  const ContactLaw law = ContactLaw::at(p.material, p.model, shipped_equilibrium_surfaces(),
-                                        p.temperature.start_K, mean_z);
-  QuasiStaticSystem sys;
-  sys.assemble(contacts, c.radius_m, z, law, std::pow(c.box_m, 3), 0, p.quasi_static.background_drag,
-               Preconditioner::block_jacobi, threads);
+  SimulationParams p;
+  if (const char* e = std::getenv("PROBE_DRAG")) p.quasi_static.background_drag = std::atof(e);
+  if (const char* e = std::getenv("PROBE_ROT")) p.quasi_static.rotational_drag = std::atof(e);
+  bench::ProbeSystem ps;
+  bench::assemble_probe(c, p, p.temperature.start_K, threads, ps);
+  const std::vector<ContactGeometry>& contacts = ps.contacts;
+  const std::vector<int>& z = ps.z;
+  const double mean_z = ps.mean_z;
+  QuasiStaticSystem& sys = ps.sys;
   std::printf("packing %s N %zu Z %.3f contacts %zu tol %g threads %d\n", argv[1], c.size(), mean_z,
               contacts.size(), tol, threads);
   Eigen::VectorXd ref;
@@ -120,6 +182,22 @@ int main(int argc, char** argv) {
     const SolveReport r = solve(sys, q, tol, 100000, &pc);
     std::printf("incomplete_cholesky ok %d setup_s %.3f iterations %d residual %.2e solve_s %.3f\n", pc.ok,
                 setup_s, r.iterations, r.residual, since(t0));
+  }
+  if (methods.find("cbj") != std::string::npos) {
+    const int zmax = std::getenv("CBJ_Z") ? std::atoi(std::getenv("CBJ_Z")) : 2;
+    const int cap = std::getenv("CBJ_CAP") ? std::atoi(std::getenv("CBJ_CAP")) : 8;
+    ClusterJacobiPc pc;
+    Eigen::SparseMatrix<double> K;
+    auto t0 = clk::now();
+    sys.particle_block(K);
+    pc.setup(K, contacts, z, zmax, cap);
+    const double setup_s = since(t0);
+    Eigen::VectorXd q;
+    t0 = clk::now();
+    const SolveReport r = solve(sys, q, tol, 100000, &pc);
+    std::printf("cluster_jacobi zmax %d cap %d clusters %zu joined %ld largest %ld setup_s %.3f iterations %d "
+                "residual %.2e solve_s %.3f\n", zmax, cap, pc.clusters.size(), pc.joined, pc.largest, setup_s,
+                r.iterations, r.residual, since(t0));
   }
   if (methods.find("chol") != std::string::npos) {
     CholeskyPreconditioner chol;

@@ -146,12 +146,12 @@ TEST(ParamsJson, StructSizesTripWireForNewFields) {
   // different runs could share one id. These sizes (x86-64, g++ 12) catch that.
   EXPECT_EQ(sizeof(Material), 56u);
   EXPECT_EQ(sizeof(ModelOptions), 80u);
-  EXPECT_EQ(sizeof(QuasiStaticOptions), 88u);
+  EXPECT_EQ(sizeof(QuasiStaticOptions), 96u);
   EXPECT_EQ(sizeof(StopCriteria), 24u);
   EXPECT_EQ(sizeof(OutputOptions), 32u);
   EXPECT_EQ(sizeof(TemperatureSegment), 32u);
   EXPECT_EQ(sizeof(ExplicitOptions), 64u);
-  EXPECT_EQ(sizeof(SimulationParams), 440u);
+  EXPECT_EQ(sizeof(SimulationParams), 448u);
   EXPECT_EQ(sizeof(PackingParams), 208u);
 }
 
@@ -197,6 +197,27 @@ TEST(ParamsJson, OptionalKeysAreWrittenOnlyWhenNotTheDefault) {
     EXPECT_EQ(to_json(simulation_params_from_json(out, "x")), out);
     EXPECT_NO_THROW(detail::validate_against_schema(out, "params.schema.json", c.key));
     EXPECT_THROW(simulation_params_from_json(json{{c.section, {{c.key, c.wrong}}}}, "x"), InputError);
+  }
+}
+
+// quasi_static.rotational_drag (model version 7): written only when not the default, read back
+// exactly, a negative or non-number value refused by name.
+TEST(ParamsJson, RotationalDragIsWrittenOnlyWhenNotTheDefault) {
+  EXPECT_FALSE(to_json(SimulationParams{})["quasi_static"].contains("rotational_drag"));
+  EXPECT_EQ(SimulationParams{}.quasi_static.rotational_drag, 1e-4);
+  const SimulationParams p = simulation_params_from_json(json{{"quasi_static", {{"rotational_drag", 0}}}}, "x");
+  EXPECT_EQ(p.quasi_static.rotational_drag, 0);
+  const json out = to_json(p);
+  EXPECT_EQ(out["quasi_static"]["rotational_drag"], 0);
+  EXPECT_EQ(to_json(simulation_params_from_json(out, "x")), out);
+  EXPECT_NO_THROW(detail::validate_against_schema(out, "params.schema.json", "rotational_drag"));
+  for (const json& wrong : {json(-1e-4), json("small")}) {
+    try {
+      simulation_params_from_json(json{{"quasi_static", {{"rotational_drag", wrong}}}}, "x");
+      ADD_FAILURE() << wrong;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("rotational_drag"), std::string::npos) << e.what();
+    }
   }
 }
 

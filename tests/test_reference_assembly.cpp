@@ -17,6 +17,7 @@ namespace {
 struct Case {
   const char* name;
   ModelOptions model;
+  double rotational_drag = 0;  // relative; the rotations get max(drag, this)
 };
 
 ModelOptions opts(ContactZ cz, SizeMapping sm, TangentialLaw tl, ModelVariant v = ModelVariant::variable_z) {
@@ -40,8 +41,10 @@ TEST_P(ReferenceAssembly, MatrixFreeEqualsDense) {
   const double V = std::pow(c.box_m, 3), p = 1e5, drag = 1e-3;
   const auto z = reference::coordination(contacts, c.size());
   QuasiStaticSystem sys;
+  sys.rotational_drag_rel = GetParam().rotational_drag;
   sys.assemble(contacts, c.radius_m, z, law, V, p, drag, Preconditioner::block_jacobi, 2);
-  const reference::DenseSystem ref = reference::assemble(contacts, c.radius_m, law, V, p, drag);
+  const reference::DenseSystem ref =
+      reference::assemble(contacts, c.radius_m, law, V, p, drag, GetParam().rotational_drag);
   ASSERT_EQ(sys.dofs(), ref.K.rows());
 
   // Right-hand side: relative 1e-13 of its norm (round-off of different summation orders).
@@ -112,7 +115,10 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"pair_mean_overlap_martin", opts(ContactZ::pair_mean, SizeMapping::overlap, TangentialLaw::martin)},
         Case{"global_mean_literal_scaled", opts(ContactZ::global_mean, SizeMapping::paper_literal, TangentialLaw::scaled_normal)},
         Case{"fixed", opts(ContactZ::fixed, SizeMapping::overlap, TangentialLaw::martin)},
-        Case{"constant_z8", opts(ContactZ::pair_mean, SizeMapping::overlap, TangentialLaw::martin, ModelVariant::constant_z8)}),
+        Case{"constant_z8", opts(ContactZ::pair_mean, SizeMapping::overlap, TangentialLaw::martin, ModelVariant::constant_z8)},
+        // 50x the translational drag on the rotations: every check above sees it (the rotational
+        // diagonal of the operator, the solve, the particle block and its factor).
+        Case{"rotational_drag", opts(ContactZ::pair_mean, SizeMapping::overlap, TangentialLaw::martin), 5e-2}),
     [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace

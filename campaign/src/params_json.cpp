@@ -169,6 +169,7 @@ void read_quasi_static(ObjectReader& r, QuasiStaticOptions& q) {
   r.number("cg_tolerance", q.cg_tolerance, detail::kUnit);
   r.integer("cg_max_iterations", q.cg_max_iterations, 1, 100000000);
   r.number("background_drag", q.background_drag, detail::kNonNegative);
+  r.number("rotational_drag", q.rotational_drag, detail::kNonNegative);
   r.enumeration("integrator", q.integrator, kIntegrators);
   r.number("max_dt_s", q.max_dt_s, detail::kPositive);
   r.finish();
@@ -340,6 +341,7 @@ json to_json(const SimulationParams& p) {
   if (q.start_rates != StartRates::solved) j["quasi_static"]["start_rates"] = enum_name(q.start_rates, kStartRates);
   if (q.error_contacts != ErrorContacts::not_held)
     j["quasi_static"]["error_contacts"] = enum_name(q.error_contacts, kErrorContacts);
+  if (q.rotational_drag != QuasiStaticOptions{}.rotational_drag) j["quasi_static"]["rotational_drag"] = q.rotational_drag;
   if (o.table_extrapolation != TableExtrapolation::linear)
     j["model"]["table_extrapolation"] = enum_name(o.table_extrapolation, kTableExtrapolation);
   if (o.branch_switch != BranchSwitch::ramp) j["model"]["branch_switch"] = enum_name(o.branch_switch, kBranchSwitch);
@@ -352,6 +354,7 @@ json every_parameter_key() {
   SimulationParams p;  // each key that to_json writes only when not the default, switched on
   p.quasi_static.start_rates = StartRates::predicted;
   p.quasi_static.error_contacts = ErrorContacts::all;
+  p.quasi_static.rotational_drag = 0;
   p.model.table_extrapolation = TableExtrapolation::hold_force;
   p.model.branch_switch = BranchSwitch::jump;
   p.model.z_extrapolation_branch = ZExtrapolationBranch::switched;

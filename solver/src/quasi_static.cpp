@@ -144,6 +144,7 @@ void QuasiStaticSystem::assemble_law(const std::vector<ContactGeometry>& contact
     box_rhs_ += box_rhs[t];
   mean_eta_n = nc ? es / nc : 0;
   drag = drag_rel * mean_eta_n;
+  drag_rot = std::max(drag_rel, rotational_drag_rel) * mean_eta_n;
 }
 
 bool QuasiStaticSystem::fill_incidence_rhs() {
@@ -251,7 +252,7 @@ void QuasiStaticSystem::assemble_preconditioner(Preconditioner pc) {
         u00 += e * xx, u01 += e * xy, u02 += e * xz, u11 += e * yy, u12 += e * yz, u22 += e * zz;
         w00 += g * xx, w01 += g * xy, w02 += g * xz, w11 += g * yy, w12 += g * yz, w22 += g * zz;
       }
-      const double du = st + drag, dw = sw + drag * r2_[i];
+      const double du = st + drag, dw = sw + drag_rot * r2_[i];
       Eigen::Matrix<double, 6, 6>& P = pinv_[i];
       if (pc == Preconditioner::jacobi) {
         const double d[6] = {du + u00, du + u11, du + u22, dw - w00, dw - w11, dw - w22};
@@ -267,7 +268,7 @@ void QuasiStaticSystem::assemble_preconditioner(Preconditioner pc) {
       C << 0, -cz, cy, cz, 0, -cx, -cy, cx, 0;
       D << dw - w00, -w01, -w02, -w01, dw - w11, -w12, -w02, -w12, dw - w22;
       if (ic_) dinv_[i] << A, C, C.transpose(), D;  // K_ii, modified by factor_incomplete
-      if (!detail::invert_spd_block(A, C, D, P, detail::block_pivot_floor(A, D, drag, drag * r2_[i]))) {
+      if (!detail::invert_spd_block(A, C, D, P, detail::block_pivot_floor(A, D, drag, drag_rot * r2_[i]))) {
         if (sing[tid] < 0) sing[tid] = static_cast<int>(i);
         P.setZero();
       }
@@ -331,7 +332,7 @@ void QuasiStaticSystem::factor_incomplete() {
         S.noalias() -= bi * T * bi.transpose();
       }
       const Eigen::Matrix3d A = S.topLeftCorner<3, 3>(), C = S.topRightCorner<3, 3>(), D = S.bottomRightCorner<3, 3>();
-      if (!detail::invert_spd_block(A, C, D, dinv_[i], detail::block_pivot_floor(A, D, drag, drag * r2_[i]))) {
+      if (!detail::invert_spd_block(A, C, D, dinv_[i], detail::block_pivot_floor(A, D, drag, drag_rot * r2_[i]))) {
         dinv_[i] = pinv_[i];
         ++fallback[g];
       }
@@ -424,7 +425,7 @@ void QuasiStaticSystem::apply(const double* q, double* y) const {
       }
       const double* qi = q + 6 * i;
       double* yi = y + 6 * i;
-      const double dr = drag * r2_[i];
+      const double dr = drag_rot * r2_[i];
       yi[0] = fx + drag * qi[0];
       yi[1] = fy + drag * qi[1];
       yi[2] = fz + drag * qi[2];
@@ -637,7 +638,7 @@ void QuasiStaticSystem::particle_block(Eigen::SparseMatrix<double>& K) const {
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (long j = 0; j < n_; ++j) {
     Eigen::Matrix<double, 6, 6> diag = Eigen::Matrix<double, 6, 6>::Zero();
-    const double dr = drag * r2_[j];
+    const double dr = drag_rot * r2_[j];
     for (int k = 0; k < 3; ++k) diag(k, k) = drag, diag(k + 3, k + 3) = dr;
     for (int k = inc_start_[j]; k < inc_start_[j + 1]; ++k) {
       const ContactRow& r = rows_[inc_[k] & 0x7fffffff];

@@ -11,7 +11,8 @@ std::vector<int> coordination(const std::vector<ContactGeometry>& contacts, std:
 }
 
 DenseSystem assemble(const std::vector<ContactGeometry>& contacts, const std::vector<double>& radius,
-                     const ContactLaw& law, double volume_m3, double pressure_Pa, double drag_rel) {
+                     const ContactLaw& law, double volume_m3, double pressure_Pa, double drag_rel,
+                     double rotational_drag_rel) {
   const int n = static_cast<int>(radius.size());
   const int m = 6 * n + 1;
   const std::vector<int> z = coordination(contacts, radius.size());
@@ -40,10 +41,11 @@ DenseSystem assemble(const std::vector<ContactGeometry>& contacts, const std::ve
   }
   s.b[m - 1] -= 3 * volume_m3 * pressure_Pa;
   const double drag = contacts.empty() ? 0 : drag_rel * eta_sum / contacts.size();
+  const double drag_rot = contacts.empty() ? 0 : std::max(drag_rel, rotational_drag_rel) * eta_sum / contacts.size();
   for (int i = 0; i < n; ++i)
     for (int d = 0; d < 3; ++d) {
       s.K(6 * i + d, 6 * i + d) += drag;
-      s.K(6 * i + 3 + d, 6 * i + 3 + d) += drag * radius[i] * radius[i];
+      s.K(6 * i + 3 + d, 6 * i + 3 + d) += drag_rot * radius[i] * radius[i];
     }
   s.K(m - 1, m - 1) += drag_rel * box_diag;
   return s;

@@ -39,7 +39,7 @@ void Simulation::Impl::compute_masses(double dt) {
     }
     for (int i = 0; i < n; ++i) {
       m.segment<3>(6 * i).setConstant(o.mass_scale * dt * (ta[i] + 3 * sys.drag));
-      m.segment<3>(6 * i + 3).setConstant(o.mass_scale * dt * (tc[i] + 3 * sys.drag * r[i] * r[i]));
+      m.segment<3>(6 * i + 3).setConstant(o.mass_scale * dt * (tc[i] + 3 * sys.drag_rot * r[i] * r[i]));
     }
     m[m.size() - 1] = o.mass_scale * dt * (kbox + sys.drag_box);
   }

@@ -53,6 +53,7 @@ std::string params_fingerprint(const SimulationParams& p) {
   w.put(static_cast<int>(q.preconditioner));
   if (q.start_rates != StartRates::solved) w.put_string("start_rates=predicted");  // hashed only when on
   if (q.error_contacts != ErrorContacts::not_held) w.put_string("error_contacts=all");
+  w.put(q.rotational_drag);  // always: a checkpoint of model version 6 had background_drag on the rotations
   const ExplicitOptions& e = p.explicit_scheme;
   w.put(static_cast<int>(e.mass_scaling));
   for (double v : {e.mass_scale, e.max_step_strain, e.fixed_dt_s, e.max_dT_per_step_K, e.max_dt_s,
@@ -99,6 +100,7 @@ void validate_params(const SimulationParams& p) {
   if (p.material.Qb_J_mol < 0) throw InputError("parameters: material.Qb_J_mol must be >= 0");
   if (p.material.tangential_viscosity_mu < 0) throw InputError("parameters: material.tangential_viscosity_mu must be >= 0");
   if (p.quasi_static.background_drag < 0) throw InputError("parameters: quasi_static.background_drag must be >= 0");
+  if (!(p.quasi_static.rotational_drag >= 0)) throw InputError("parameters: quasi_static.rotational_drag must be >= 0");
   if (p.quasi_static.cg_max_iterations < 1) throw InputError("parameters: quasi_static.cg_max_iterations must be >= 1");
   if (p.threads < 1) throw InputError("parameters: threads must be >= 1");
   if (p.scheme != "quasi_static" && p.scheme != "explicit")

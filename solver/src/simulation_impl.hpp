@@ -171,6 +171,7 @@ struct Simulation::Impl {
     const Preconditioner own = params.quasi_static.preconditioner == Preconditioner::incomplete_cholesky
                                    ? Preconditioner::incomplete_cholesky
                                    : Preconditioner::block_jacobi;  // cholesky: the fallback's
+    s.rotational_drag_rel = params.scheme == "quasi_static" ? params.quasi_static.rotational_drag : 0;
     s.assemble(cs, r, zs, law, L * L * L, params.applied_pressure_Pa, drag_rel, own, threads);
   }
 
@@ -254,8 +255,10 @@ struct Simulation::Impl {
                       "the line through its contact points) " +
                       (params.quasi_static.background_drag > 0
                            ? "that background_drag = " + std::to_string(params.quasi_static.background_drag) +
-                                 " resists too weakly (a block pivot below half of what the drag guarantees, or below 1e-15)"
-                           : std::string("and background_drag = 0")));
+                                 " (rotational_drag = " + std::to_string(params.quasi_static.rotational_drag) +
+                                 ") resists too weakly (a block pivot below half of what the drag guarantees, or below 1e-15)"
+                           : "and background_drag = 0 (rotational_drag = " +
+                                 std::to_string(params.quasi_static.rotational_drag) + ")"));
     const CholeskyPreconditioner* direct = nullptr;
     if (params.quasi_static.preconditioner == Preconditioner::cholesky) direct = factor_for(xs, L, ts);
     last_solve = solve(sys, qs, params.quasi_static.cg_tolerance, params.quasi_static.cg_max_iterations, direct);

@@ -108,6 +108,12 @@ struct QuasiStaticOptions {
   // Z0 = 4 packings of 3,000 particles (mechanisms resisted by the drag alone); 1e-6 changes the
   // density curve there by < 1e-10 and cuts the first solve from 9,300 to 2,500 iterations.
   double background_drag = 1e-6;
+  // Of the mean eta_n times r_i^2, on the rotations (which get the larger of this and
+  // background_drag). The network's rolling mechanisms (no contact resists rolling) are
+  // resisted by the drag alone; 1e-4 cuts the log-normal Z0 = 4 CG work by a fifth and biases
+  // nothing measurably but the first 0.005 of densification (Z -0.007 +- 0.003 at density 0.57;
+  // results/drag/README.md). Model version 7; before it the rotations had background_drag.
+  double rotational_drag = 1e-4;
   Integrator integrator = Integrator::heun;
   double max_dt_s = 60.0;             // absolute cap (a packing with no contact has no rate)
   Preconditioner preconditioner = Preconditioner::block_jacobi;

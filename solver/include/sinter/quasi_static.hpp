@@ -65,7 +65,10 @@ class QuasiStaticSystem {
 
   long out_of_range = 0;       // law evaluations outside the trusted table range (this assembly)
   OutOfRangeClasses out_of_range_classes;  // the same by where s lies; total() == out_of_range
-  double mean_eta_n = 0, drag = 0, drag_box = 0;
+  // The rotations' drag relative to the mean eta_n (times r_i^2); they get the larger of this and
+  // drag_rel (set before assemble; 0: drag_rel alone, as before model version 7).
+  double rotational_drag_rel = 0;
+  double mean_eta_n = 0, drag = 0, drag_rot = 0, drag_box = 0;  // drag_rot: times r_i^2
   int singular_particle = -1;  // first particle whose preconditioner block is not invertible
   // incomplete_cholesky: rows whose modified pivot was not positive definite and kept K's own
   // diagonal block instead (this assembly).
