@@ -111,7 +111,7 @@ struct QuasiStaticOptions {
   // Of the mean eta_n times r_i^2, on the rotations (which get the larger of this and
   // background_drag). The network's rolling mechanisms (no contact resists rolling) are
   // resisted by the drag alone; 1e-4 cuts the log-normal Z0 = 4 CG work by a fifth and biases
-  // nothing measurably but the first 0.005 of densification (Z -0.007 +- 0.003 at density 0.57;
+  // nothing measurably but the first 0.005 of densification (Z -0.008 +- 0.003 at density 0.57;
   // results/drag/README.md). Model version 7; before it the rotations had background_drag.
   double rotational_drag = 1e-4;
   Integrator integrator = Integrator::heun;
