@@ -119,13 +119,28 @@ def script(mesh, refine, use_newton=None):
     return "\n".join(out) + "\n"
 
 
-_children = set()  # the Evolver processes this process is waiting for
+_children = set()  # the pids of the Evolver processes this process is waiting for
 _scratch = set()   # and their directories
+_STOP_SIGNALS = {signal.SIGTERM, signal.SIGINT}
+
+
+@contextlib.contextmanager
+def signals_held():
+    """SIGTERM and SIGINT wait while a scratch directory or an Evolver exists but is not yet
+    recorded (or is being forgotten), so the handler always finds what it must remove. A child
+    started here inherits the mask; Evolver ignores both signals anyway and is stopped by SIGKILL."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def run_evolver(mesh, refine, use_newton=None):
-    with tempfile.TemporaryDirectory(prefix="sinter-se-") as tmp:
+    with signals_held():
+        tmp = tempfile.mkdtemp(prefix="sinter-se-")
         _scratch.add(tmp)
+    try:
         fe, cmd = os.path.join(tmp, "cell.fe"), os.path.join(tmp, "run.cmd")
         with open(fe, "w") as f:
             f.write(mesh.datafile())
@@ -133,9 +148,10 @@ def run_evolver(mesh, refine, use_newton=None):
             f.write(script(mesh, refine, use_newton))
         # Evolver ignores SIGTERM and SIGINT: it runs in its own session and is killed with
         # SIGKILL when this process stops for any reason (a signal, a timeout, an error).
-        p = subprocess.Popen([EVOLVER, "-x", "-f", cmd, fe], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             stdin=subprocess.DEVNULL, text=True, start_new_session=True)
-        _children.add(p)
+        with signals_held():
+            p = subprocess.Popen([EVOLVER, "-x", "-f", cmd, fe], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                 stdin=subprocess.DEVNULL, text=True, start_new_session=True)
+            _children.add(p.pid)
         try:
             stdout, stderr = p.communicate(timeout=3600)
         except BaseException:
@@ -143,7 +159,11 @@ def run_evolver(mesh, refine, use_newton=None):
             p.wait()
             raise
         finally:
-            _children.discard(p)
+            with signals_held():
+                _children.discard(p.pid)
+    finally:
+        with signals_held():
+            shutil.rmtree(tmp, ignore_errors=True)
             _scratch.discard(tmp)
     if p.returncode != 0 and "E0 " not in stdout:
         raise RuntimeError(f"{EVOLVER} failed on {mesh.lattice}/{mesh.branch} s = {mesh.s}:\n"
@@ -151,17 +171,24 @@ def run_evolver(mesh, refine, use_newton=None):
     return stdout
 
 
-
 def stop_on_sigterm():
     """On SIGTERM or SIGINT: kill this process's Evolver, remove its scratch directory, terminate
     the workers of a pool (each does the same) and exit at once. Not through an exception: a pool
     worker would take the next point, and a pool whose workers die can hang in its shutdown. A
     table's CSV is rewritten after each point, so what it holds stays whole. Set before a pool
-    forks, so its workers inherit it."""
+    forks, so its workers inherit it.
+    The handler runs once (a second signal is ignored: the pool's manager sends one to the
+    workers left when another exits) and takes no lock: it may interrupt Popen.wait, which holds
+    one, so it kills and reaps by pid."""
     def handler(signum, frame):
-        for c in list(_children):
-            c.kill()
-            c.wait()
+        for sig in _STOP_SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+        for pid in list(_children):
+            try:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+            except (ProcessLookupError, ChildProcessError):
+                pass  # already gone, or reaped by the code this handler interrupted
         for d in list(_scratch):
             shutil.rmtree(d, ignore_errors=True)
         workers = multiprocessing.active_children()
@@ -170,8 +197,8 @@ def stop_on_sigterm():
         for c in workers:
             c.join(10)
         os._exit(128 + signum)
-    signal.signal(signal.SIGTERM, handler)
-    signal.signal(signal.SIGINT, handler)
+    for sig in _STOP_SIGNALS:
+        signal.signal(sig, handler)
 
 
 def evolver_version():
