@@ -35,8 +35,8 @@
 #include "sinter/tables.hpp"
 
 using namespace sinter;
-using clk = std::chrono::steady_clock;
-static double since(clk::time_point t) { return std::chrono::duration<double>(clk::now() - t).count(); }
+using bench::seconds_since;
+using clk = bench::Clock;
 static double env_or(const char* name, double fallback) {
   const char* e = std::getenv(name);
   return e ? std::atof(e) : fallback;
@@ -52,15 +52,15 @@ struct BoomerPc : ParticlePreconditioner {
   HYPRE_Solver amg = nullptr;
   std::vector<HYPRE_IJVector> modes;
   std::vector<HYPRE_ParVector> par_modes;
-  mutable std::vector<HYPRE_BigInt> idx;
+  std::vector<HYPRE_BigInt> idx;
+  std::vector<double> zeros;  // the V-cycle's initial guess
   double setup_s = 0;
 
   bool ready() const override { return ok; }
   long dofs() const override { return n; }
   void solve(const double* r, double* z) const override {
     HYPRE_IJVectorSetValues(b, static_cast<HYPRE_Int>(n), idx.data(), r);
-    std::vector<double> zero(n, 0.0);
-    HYPRE_IJVectorSetValues(x, static_cast<HYPRE_Int>(n), idx.data(), zero.data());
+    HYPRE_IJVectorSetValues(x, static_cast<HYPRE_Int>(n), idx.data(), zeros.data());
     HYPRE_BoomerAMGSolve(amg, parA, parb, parx);
     HYPRE_IJVectorGetValues(x, static_cast<HYPRE_Int>(n), idx.data(), z);
   }
@@ -72,6 +72,7 @@ struct BoomerPc : ParticlePreconditioner {
     n = K_lower.rows();
     idx.resize(n);
     for (long i = 0; i < n; ++i) idx[i] = i;
+    zeros.assign(n, 0.0);
     const Eigen::SparseMatrix<double, Eigen::RowMajor> K = K_lower.selfadjointView<Eigen::Lower>();
     HYPRE_IJMatrixCreate(MPI_COMM_WORLD, 0, n - 1, 0, n - 1, &A);
     HYPRE_IJMatrixSetObjectType(A, HYPRE_PARCSR);
@@ -143,7 +144,7 @@ struct BoomerPc : ParticlePreconditioner {
       HYPRE_BoomerAMGSetInterpVectors(amg, 6, par_modes.data());
     }
     ok = HYPRE_BoomerAMGSetup(amg, parA, parb, parx) == 0;
-    setup_s = since(t0);
+    setup_s = seconds_since(t0);
   }
   ~BoomerPc() override {
     if (amg) HYPRE_BoomerAMGDestroy(amg);
@@ -173,7 +174,7 @@ int main(int argc, char** argv) {
     Eigen::VectorXd q;
     const auto t0 = clk::now();
     const SolveReport r = solve(sys, q, tol, 100000);
-    std::printf("block_jacobi iterations %d residual %.2e solve_s %.3f\n", r.iterations, r.residual, since(t0));
+    std::printf("block_jacobi iterations %d residual %.2e solve_s %.3f\n", r.iterations, r.residual, seconds_since(t0));
     ref = q;
   }
   Eigen::SparseMatrix<double> K;
@@ -185,11 +186,11 @@ int main(int argc, char** argv) {
     Eigen::VectorXd q;
     const auto t0 = clk::now();
     const SolveReport r = solve(sys, q, tol, 5000, &pc);
-    const double sol_s = since(t0);
+    const double sol_s = seconds_since(t0);
     std::printf("boomeramg %s ok %d theta %g setup_s %.3f iterations %d converged %d residual %.2e "
                 "solve_s %.3f max|q-q_bj|/max|q_bj| %.2e\n",
                 v.c_str(), pc.ok, env_or("BAMG_THETA", 0.5), pc.setup_s, r.iterations,
-                r.converged, r.residual, sol_s, (q - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff());
+                r.converged, r.residual, sol_s, bench::relative_difference(q, ref));
     std::fflush(stdout);
   }
   HYPRE_Finalize();

@@ -25,8 +25,8 @@
 #include "sinter/tables.hpp"
 
 using namespace sinter;
-using clk = std::chrono::steady_clock;
-static double since(clk::time_point t) { return std::chrono::duration<double>(clk::now() - t).count(); }
+using bench::seconds_since;
+using clk = bench::Clock;
 
 // Eigen's incomplete Cholesky (Lin-More, fill p per column, diagonal scaling, shift on failure)
 // of the particle block, as a ParticlePreconditioner.
@@ -96,14 +96,15 @@ struct ClusterJacobiPc : ParticlePreconditioner {
   void solve(const double* r, double* z) const override {
     for (std::size_t c = 0; c < clusters.size(); ++c) {
       const auto& members = clusters[c];
-      Eigen::VectorXd rc(6 * members.size());
+      rc.resize(6 * members.size());  // no allocation once the largest cluster was seen
       for (std::size_t k = 0; k < members.size(); ++k)
         rc.segment<6>(6 * k) = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(r + 6 * members[k]);
-      const Eigen::VectorXd zc = blocks[c].solve(rc);
+      blocks[c].solveInPlace(rc);
       for (std::size_t k = 0; k < members.size(); ++k)
-        Eigen::Map<Eigen::Matrix<double, 6, 1>>(z + 6 * members[k]) = zc.segment<6>(6 * k);
+        Eigen::Map<Eigen::Matrix<double, 6, 1>>(z + 6 * members[k]) = rc.segment<6>(6 * k);
     }
   }
+  mutable Eigen::VectorXd rc;  // scratch of solve
 };
 
 int main(int argc, char** argv) {
@@ -128,7 +129,7 @@ int main(int argc, char** argv) {
     Eigen::VectorXd q;
     const auto t0 = clk::now();
     const SolveReport r = solve(sys, q, tol, 100000);
-    std::printf("block_jacobi iterations %d residual %.2e solve_s %.3f\n", r.iterations, r.residual, since(t0));
+    std::printf("block_jacobi iterations %d residual %.2e solve_s %.3f\n", r.iterations, r.residual, seconds_since(t0));
     ref = q;
   }
   if (methods.find("amg") != std::string::npos) {
@@ -147,23 +148,23 @@ int main(int argc, char** argv) {
     Eigen::VectorXd q;
     const auto t0 = clk::now();
     const SolveReport r = solve(sys, q, tol, 100000, &amg);
-    const double sol_s = since(t0);
+    const double sol_s = seconds_since(t0);
     std::printf("amg ok %d smooth %d sweeps %d theta %g levels [ %s] complexity %.2f setup_s %.3f iterations %d "
                 "residual %.2e solve_s %.3f\n",
                 ok, o.smooth_prolongator, o.smoothing_sweeps, o.coarse_strength, dofs.c_str(),
                 s.operator_complexity, s.setup_s, r.iterations, r.residual, sol_s);
-    if (ref.size()) std::printf("max |q_amg - q_bj| / max |q_bj| = %.2e\n", (q - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff());
+    if (ref.size()) std::printf("max |q_amg - q_bj| / max |q_bj| = %.2e\n", bench::relative_difference(q, ref));
   }
   if (methods.find("dilu") != std::string::npos) {
     auto t0 = clk::now();
     sys.assemble_preconditioner(Preconditioner::incomplete_cholesky);
-    const double setup_s = since(t0);
+    const double setup_s = seconds_since(t0);
     Eigen::VectorXd q;
     t0 = clk::now();
     const SolveReport r = solve(sys, q, tol, 100000);
     std::printf("block_incomplete ranges of %d fallback_rows %ld setup_s %.3f iterations %d residual %.2e solve_s %.3f\n",
-                sys.ic_range, sys.ic_fallback_rows, setup_s, r.iterations, r.residual, since(t0));
-    if (ref.size()) std::printf("max |q_ic - q_bj| / max |q_bj| = %.2e\n", (q - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff());
+                sys.ic_range, sys.ic_fallback_rows, setup_s, r.iterations, r.residual, seconds_since(t0));
+    if (ref.size()) std::printf("max |q_ic - q_bj| / max |q_bj| = %.2e\n", bench::relative_difference(q, ref));
     sys.assemble_preconditioner(Preconditioner::block_jacobi);
   }
   if (methods.find("eic") != std::string::npos) {
@@ -171,17 +172,17 @@ int main(int argc, char** argv) {
     Eigen::SparseMatrix<double> K;
     auto t0 = clk::now();
     sys.particle_block(K);
-    std::printf("particle_block_s %.3f\n", since(t0));
+    std::printf("particle_block_s %.3f\n", seconds_since(t0));
     pc.n = K.rows();
     if (const char* e = std::getenv("IC_SHIFT")) pc.ic.setInitialShift(std::atof(e));
     pc.ic.compute(K);
     pc.ok = pc.ic.info() == Eigen::Success;
-    const double setup_s = since(t0);
+    const double setup_s = seconds_since(t0);
     Eigen::VectorXd q;
     t0 = clk::now();
     const SolveReport r = solve(sys, q, tol, 100000, &pc);
     std::printf("incomplete_cholesky ok %d setup_s %.3f iterations %d residual %.2e solve_s %.3f\n", pc.ok,
-                setup_s, r.iterations, r.residual, since(t0));
+                setup_s, r.iterations, r.residual, seconds_since(t0));
   }
   if (methods.find("cbj") != std::string::npos) {
     const int zmax = std::getenv("CBJ_Z") ? std::atoi(std::getenv("CBJ_Z")) : 2;
@@ -191,30 +192,30 @@ int main(int argc, char** argv) {
     auto t0 = clk::now();
     sys.particle_block(K);
     pc.setup(K, contacts, z, zmax, cap);
-    const double setup_s = since(t0);
+    const double setup_s = seconds_since(t0);
     Eigen::VectorXd q;
     t0 = clk::now();
     const SolveReport r = solve(sys, q, tol, 100000, &pc);
     std::printf("cluster_jacobi zmax %d cap %d clusters %zu joined %ld largest %ld setup_s %.3f iterations %d "
                 "residual %.2e solve_s %.3f\n", zmax, cap, pc.clusters.size(), pc.joined, pc.largest, setup_s,
-                r.iterations, r.residual, since(t0));
+                r.iterations, r.residual, seconds_since(t0));
   }
   if (methods.find("chol") != std::string::npos) {
     CholeskyPreconditioner chol;
     auto t0 = clk::now();
     Eigen::SparseMatrix<double> K;
     sys.particle_block(K);
-    const double build_s = since(t0);
+    const double build_s = seconds_since(t0);
     const bool ok = chol.factorize(sys);  // its stats time the analysis and the factorisation
     Eigen::VectorXd q;
     t0 = clk::now();
     const SolveReport r = solve(sys, q, tol, 100000, &chol);
-    const double sol_s = since(t0);
+    const double sol_s = seconds_since(t0);
     const CholeskyStats& s = chol.stats();
     std::printf("cholesky ok %d block_nnz %ld build_s %.3f analyze_s %.3f factor_s %.3f L_nnz %.3g "
                 "L_MB %.0f gflop %.2f iterations %d residual %.2e solve_s %.3f\n",
                 ok, static_cast<long>(K.nonZeros()), build_s, s.analyze_s, s.factor_s, s.factor_nnz,
                 s.factor_nnz * 8 / 1e6, s.factor_flops / 1e9, r.iterations, r.residual, sol_s);
-    if (ref.size()) std::printf("max |q_chol - q_bj| / max |q_bj| = %.2e\n", (q - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff());
+    if (ref.size()) std::printf("max |q_chol - q_bj| / max |q_bj| = %.2e\n", bench::relative_difference(q, ref));
   }
 }

@@ -2,6 +2,7 @@
 // The probes' system: a packing's contacts at its file positions and the quasi-static system of
 // the default law at temperature T_K (the run's first solve), as `Simulation` assembles it.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <vector>
 
@@ -35,6 +36,14 @@ inline void assemble_probe(const Configuration& c, const SimulationParams& p, do
   out.sys.rotational_drag_rel = p.quasi_static.rotational_drag;
   out.sys.assemble(out.contacts, c.radius_m, out.z, law, std::pow(c.box_m, 3), p.applied_pressure_Pa,
                    p.quasi_static.background_drag, Preconditioner::block_jacobi, threads);
+}
+
+using Clock = std::chrono::steady_clock;
+inline double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// max |q - ref| / max |ref|: how far a preconditioner's solution is from block-Jacobi's.
+inline double relative_difference(const Eigen::VectorXd& q, const Eigen::VectorXd& ref) {
+  return (q - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff();
 }
 
 }  // namespace sinter::bench
