@@ -10,6 +10,9 @@ add_executable(precond_probe precond_probe.cpp aggregation_preconditioner.cpp)
 target_link_libraries(precond_probe PRIVATE sinter_solver)
 add_executable(cg_probe cg_probe.cpp)
 target_link_libraries(cg_probe PRIVATE sinter_solver)
+# A resistance to relative rotation at the necks, which MODEL.md does not have (benchmarks 27).
+add_executable(rolling_probe rolling_probe.cpp)
+target_link_libraries(rolling_probe PRIVATE sinter_solver)
 # hypre's BoomerAMG as the first solve's preconditioner (issue 11, benchmarks 26): built only
 # where libhypre-dev (and its MPI) is installed; not a dependency of the solver.
 find_path(HYPRE_INCLUDE_DIR HYPRE.h PATH_SUFFIXES hypre)
