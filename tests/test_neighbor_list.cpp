@@ -206,3 +206,29 @@ TEST(NeighborSearch, RefreshedRowsEqualBruteForceAtTheNewReferencePositions) {
     EXPECT_GT(entries, 4L * f.n);
   }
 }
+
+// The half list searches each pair from its larger member (radius, then index) within that
+// member's own range: exactly the brute-force pairs for a size mix, for equal radii (every pair a
+// tie, broken by index) and for positions outside [0, box) (binned by their wrapped fraction),
+// with one and two threads.
+TEST(NeighborSearch, HalfListEqualsBruteForceForSizeMixTiesAndUnwrappedPositions) {
+  for (const double sigma : {0.3, 0.0}) {
+    Flat f = flat(test::random_packing(1200, 1.0, sigma, 0.5, 7));
+    for (int i = 0; i < f.n; i += 3) f.x[3 * i + (i % 3)] += (i % 2 ? 1 : -2) * f.box;  // images
+    const NeighborRequest base{.list = NeighborRequest::List::half, .factor = 1.008, .skin = 0.1};
+    const auto rows = brute_rows(f, base);
+    std::vector<std::pair<int, int>> want;
+    for (int i = 0; i < f.n; ++i)
+      for (int j : rows[i])
+        if (j > i) want.emplace_back(i, j);
+    std::sort(want.begin(), want.end());
+    ASSERT_GT(want.size(), 1000u) << "sigma " << sigma;
+    for (const int threads : {1, 2}) {
+      NeighborRequest q = base;
+      q.threads = threads;
+      NeighborPairs half;
+      build_neighbor_list(q, f.x.data(), f.r.data(), f.n, f.box, half);
+      EXPECT_EQ(half.pairs, want) << "sigma " << sigma << ", threads " << threads;
+    }
+  }
+}

@@ -8,7 +8,7 @@ namespace sinter {
 
 void CellList::build(const double* x, int np, double box_m, double cutoff_m, int subdivisions, Binning binning) {
   if (!(box_m > 0) || !(cutoff_m > 0)) throw std::invalid_argument("CellList: box and cutoff must be positive");
-  if (subdivisions < 1 || subdivisions > 2) throw std::invalid_argument("CellList: subdivisions must be 1 or 2");
+  if (subdivisions < 1 || subdivisions > 3) throw std::invalid_argument("CellList: subdivisions must be 1, 2 or 3");
   // Each pair is visited once only while the cutoff is within half the box (minimum image); the
   // generator's lists check their range themselves (a wider list there takes the nearest image).
   if (binning == Binning::fraction && cutoff_m > 0.5 * box_m)

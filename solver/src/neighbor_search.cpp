@@ -1,6 +1,7 @@
 #include "sinter/neighbor_search.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -17,14 +18,30 @@ int thread_id() {
 #endif
 }
 
-// Per-thread lists over static cell ranges, concatenated in thread order, sorted.
+// Each pair from its larger member (by radius, then index) within that member's own range
+// factor 2 r_i + reach + skin, which covers every partner no larger than it, on cells of up to a
+// third of the largest pair's range: a small sphere scans the few cells near it instead of the
+// largest pair's stencil (with log-normal radii most of those tests met pairs that no contact
+// could join; benchmarks 28). Per-thread lists over static particle ranges, concatenated, sorted:
+// the list does not depend on the thread count or the search.
 void build_half(const NeighborRequest& q, const double* xyz, const double* r, int n, double box, double rmax,
                 std::vector<std::pair<int, int>>& pairs) {
   std::vector<Vec3> x(n);
   for (int i = 0; i < n; ++i) x[i] = Vec3(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+  const double cutoff = q.factor * 2 * rmax + q.reach + q.skin;
+  // Cells about a median sphere's range (at most 3 per largest range): equal spheres keep one
+  // cell per range, where finer cells would only add empty ones to each scan.
+  std::vector<double> sorted_r(r, r + n);
+  std::nth_element(sorted_r.begin(), sorted_r.begin() + n / 2, sorted_r.end());
+  const double median_range = n ? q.factor * 2 * sorted_r[n / 2] + q.reach + q.skin : cutoff;
+  const int sub = std::clamp(static_cast<int>(cutoff / median_range), 1, 3);
   CellList cells;
-  cells.build(x, box, q.factor * 2 * rmax + q.reach + q.skin);
-  const int ncell = cells.cells_per_side() * cells.cells_per_side() * cells.cells_per_side();
+  cells.build(xyz, n, box, cutoff, sub, CellList::Binning::fraction);
+  if (sub > 1 && !cells.images_by_cell()) cells.build(xyz, n, box, cutoff, 1, CellList::Binning::fraction);
+  const int side = cells.cells_per_side();
+  const double width = cells.cell_width();
+  const std::vector<int>& start = cells.cell_start();
+  const std::vector<int>& members = cells.cell_particles();
   const int threads = std::max(1, q.threads);
   std::vector<std::vector<std::pair<int, int>>> part(threads);
 #pragma omp parallel num_threads(threads)
@@ -34,13 +51,31 @@ void build_half(const NeighborRequest& q, const double* xyz, const double* r, in
     nt = omp_get_num_threads();
 #endif
     auto& mine = part[tid];
-    const int c0 = static_cast<int>(static_cast<long>(ncell) * tid / nt);
-    const int c1 = static_cast<int>(static_cast<long>(ncell) * (tid + 1) / nt);
-    for (int c = c0; c < c1; ++c)
-      cells.for_each_pair_in_cell(c, x, [&](int i, int j, const Vec3& d) {
-        const double cut = q.factor * (r[i] + r[j]) + q.reach + q.skin;
-        if (d.squaredNorm() < cut * cut) mine.emplace_back(i, j);
+    const int i0 = static_cast<int>(static_cast<long>(n) * tid / nt);
+    const int i1 = static_cast<int>(static_cast<long>(n) * (tid + 1) / nt);
+    for (int i = i0; i < i1; ++i) {
+      double offset[3];
+      int cell[3];
+      for (int k = 0; k < 3; ++k) {
+        cell[k] = cells.cell_coord(x[i][k]);
+        double f = x[i][k] / box;
+        f -= std::floor(f);
+        offset[k] = std::clamp(f * box - cell[k] * width, 0.0, width);
+      }
+      const int c = (cell[0] * side + cell[1]) * side + cell[2];
+      // The cells' culling is by face distance; the margin keeps round-off from dropping one.
+      const double range = q.factor * 2 * r[i] + q.reach + q.skin;
+      cells.for_each_cell_near(c, offset, range * (1 + 1e-9) + 1e-9 * width, [&](int nc, int, int, int) {
+        for (int b = start[nc]; b < start[nc + 1]; ++b) {
+          const int j = members[b];
+          if (!(r[j] < r[i] || (r[j] == r[i] && j < i))) continue;
+          const int lo = std::min(i, j), hi = std::max(i, j);
+          const Vec3 d = minimum_image(x[hi] - x[lo], box);
+          const double cut = q.factor * (r[lo] + r[hi]) + q.reach + q.skin;
+          if (d.squaredNorm() < cut * cut) mine.emplace_back(lo, hi);
+        }
       });
+    }
   }
   pairs.clear();
   for (auto& p : part) pairs.insert(pairs.end(), p.begin(), p.end());

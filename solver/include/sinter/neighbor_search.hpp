@@ -21,7 +21,8 @@ struct NeighborRequest {
   double factor = 1;     // pair (i, j) listed while r_ij < factor (r_i + r_j) + reach + skin
   double reach = 0;      // absolute extra range
   double skin = 0;
-  int subdivisions = 1;  // cells per cutoff length (a full list skips the cells out of a particle's range)
+  int subdivisions = 1;  // full list: cells per cutoff length, skipping the cells out of a particle's range
+                         // (the half list chooses its own from the radii)
   int threads = 1;       // the list does not depend on it
 };
 
