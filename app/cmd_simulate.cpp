@@ -56,10 +56,10 @@ void run_simulate(const SimulateOptions& o) {
   const Summary sum = sim.summary();
   std::fprintf(stderr, "stopped: %s; %ld steps; final density %.4f, Z %.3f, t %.1f s; "
                        "out-of-table fraction %.3g; %ld solves, %ld CG iterations, %ld rejected steps, "
-                       "%ld factorisations\n",
+                       "%ld factorisations, %ld neighbour-list builds\n",
                sum.stop_reason.c_str(), sum.steps, sum.final_density, sum.final_mean_z,
                sum.final_time_s, sum.out_of_range_fraction, sum.solves, sum.cg_iterations_total,
-               sum.rejected_steps, sum.factorizations);
+               sum.rejected_steps, sum.factorizations, sum.neighbor_rebuilds);
   const auto oor = sum.out_of_range_classes.counts();
   const double per = sum.law_evaluations ? 1.0 / sum.law_evaluations : 0;
   std::string by_class;
