@@ -38,7 +38,6 @@ void build_half(const NeighborRequest& q, const double* xyz, const double* r, in
   CellList cells;
   cells.build(xyz, n, box, cutoff, sub, CellList::Binning::fraction);
   if (sub > 1 && !cells.images_by_cell()) cells.build(xyz, n, box, cutoff, 1, CellList::Binning::fraction);
-  const int side = cells.cells_per_side();
   const double width = cells.cell_width();
   const std::vector<int>& start = cells.cell_start();
   const std::vector<int>& members = cells.cell_particles();
@@ -55,14 +54,7 @@ void build_half(const NeighborRequest& q, const double* xyz, const double* r, in
     const int i1 = static_cast<int>(static_cast<long>(n) * (tid + 1) / nt);
     for (int i = i0; i < i1; ++i) {
       double offset[3];
-      int cell[3];
-      for (int k = 0; k < 3; ++k) {
-        cell[k] = cells.cell_coord(x[i][k]);
-        double f = x[i][k] / box;
-        f -= std::floor(f);
-        offset[k] = std::clamp(f * box - cell[k] * width, 0.0, width);
-      }
-      const int c = (cell[0] * side + cell[1]) * side + cell[2];
+      const int c = cells.cell_of(x[i].data(), offset);
       // The cells' culling is by face distance; the margin keeps round-off from dropping one.
       const double range = q.factor * 2 * r[i] + q.reach + q.skin;
       cells.for_each_cell_near(c, offset, range * (1 + 1e-9) + 1e-9 * width, [&](int nc, int, int, int) {
@@ -94,8 +86,6 @@ CellList full_list_grid(const NeighborRequest& q, const double* x, int n, double
 void append_full_row(const NeighborRequest& q, const CellList& grid, const double* x, const double* rad, double L,
                      double rmax, int i, std::vector<int>& vn, std::vector<std::int8_t>& vs) {
   const double factor = q.factor, reach = q.reach, skin = q.skin;
-  const double h = grid.cell_width();
-  const int nc = grid.cells_per_side();
   const std::vector<int>& cell_start = grid.cell_start();
   const std::vector<int>& cell_part = grid.cell_particles();
   // With enough cells a side the periodic image follows from the wrap of the cell index; with
@@ -103,9 +93,8 @@ void append_full_row(const NeighborRequest& q, const CellList& grid, const doubl
   const bool by_cell = grid.images_by_cell();
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = rad[i];
   const double ci = factor * (ri + rmax) + reach + skin;  // i's largest cutoff
-  const int c = grid.cell_of(x + 3 * i);
-  const int cz = c % nc, cy = (c / nc) % nc, cx = c / (nc * nc);
-  const double local[3] = {xi - cx * h, yi - cy * h, zi - cz * h};
+  double local[3];
+  const int c = grid.cell_of(x + 3 * i, local);
   grid.for_each_cell_near(c, local, ci, [&](int cc, int wx, int wy, int wz) {
     for (int b = cell_start[cc]; b < cell_start[cc + 1]; ++b) {
       const int j = cell_part[b];

@@ -46,6 +46,22 @@ class CellList {
   }
   int cell_of(const double* p) const { return (cell_coord(p[0]) * n_ + cell_coord(p[1])) * n_ + cell_coord(p[2]); }
   int cell_of(const Vec3& x) const { return cell_of(x.data()); }
+  // The cell of p and p's position inside it (offset[k] in [0, cell width]: what
+  // for_each_cell_near culls by).
+  int cell_of(const double* p, double* offset) const {
+    int a[3];
+    for (int k = 0; k < 3; ++k) {
+      a[k] = cell_coord(p[k]);
+      if (binning_ == Binning::width) {
+        offset[k] = p[k] - a[k] * width_;
+      } else {
+        double f = p[k] / box_;
+        f -= std::floor(f);
+        offset[k] = std::clamp(f * box_ - a[k] * width_, 0.0, width_);
+      }
+    }
+    return (a[0] * n_ + a[1]) * n_ + a[2];
+  }
   double box_m() const { return box_; }
   double cutoff_m() const { return cutoff_; }
   double cell_width() const { return width_; }  // box / cells a side
