@@ -21,6 +21,9 @@ class Mesh:
         self.bodies = {}  # body -> (target volume, [(face index, sign)])
         self.header = []  # datafile options before the parameters
         self.copies = 1  # cells of this kind in the lattice cell the energy refers to
+        # Straight junction lines whose interior vertices no energy places (flat facets on both
+        # sides): (fixed end, moving end, constraint, constraint), vertex indices.
+        self.lines = []
 
     def vertex(self, p, cons=()):
         self.verts.append((p[0], p[1], p[2], frozenset(cons)))
@@ -334,6 +337,7 @@ def build_bcc_closed(s, psi_deg, n=3, rings=3, rho=0.25):
     # The junction lines (straight, on the hexagon edges).
     junc1 = [iQ] + segment(m, Q, pJ1, n, {4, 5}) + [iJ1]       # (111) | square 1, on x = h
     junc2 = [iJ2] + segment(m, pJ2, R, n, {1, 5}) + [iR]       # (111) | square 2, on z = 0
+    m.lines = [(iQ, iJ1, 4, 5), (iR, iJ2, 1, 5)]
 
     def fan(centre, chain, colour, tension, outward, bodies):
         # The polygon's two sides through the centre (on the wedge's mirror planes) are the

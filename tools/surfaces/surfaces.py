@@ -65,18 +65,42 @@ def relax(rounds):
     return f"kk := 0; do {{ g 10; u; V; kk += 1 }} while kk < {rounds};"
 
 
+RESPACE = """procedure respace_line(integer qa, integer ja, integer ca, integer cb) {
+  local nn, da, cnt, tt;
+  nn := 0;
+  foreach vertex va where va.on_constraint ca and va.on_constraint cb and va.id != qa and va.id != ja do nn += 1;
+  foreach vertex va where va.on_constraint ca and va.on_constraint cb and va.id != qa and va.id != ja do {
+    da := (va.x - vertex[qa].x)^2 + (va.y - vertex[qa].y)^2 + (va.z - vertex[qa].z)^2;
+    cnt := 1;
+    foreach vertex vb where vb.on_constraint ca and vb.on_constraint cb and vb.id != qa and vb.id != ja do {
+      if (vb.x - vertex[qa].x)^2 + (vb.y - vertex[qa].y)^2 + (vb.z - vertex[qa].z)^2 < da then cnt += 1 };
+    tt := cnt / (nn + 1);
+    va.x := vertex[qa].x + tt * (vertex[ja].x - vertex[qa].x);
+    va.y := vertex[qa].y + tt * (vertex[ja].y - vertex[qa].y);
+    va.z := vertex[qa].z + tt * (vertex[ja].z - vertex[qa].z);
+  }
+}"""
+
+
+def respace(mesh):
+    # A junction line's interior vertices sit between flat facets, so no energy places them:
+    # its moving end (the pore's corner) pushes them together until edges of zero length and
+    # facets of zero area appear, and with them a singular Hessian (bcc closed pores: hessian_seek
+    # stalled and Newton diverged). Spacing them evenly, in their order, changes no energy.
+    calls = " ".join(f"respace_line({a + 1}, {b + 1}, {ca}, {cb});" for a, b, ca, cb in mesh.lines)
+    return f"respace := {{ {calls} }}"
+
+
 def script(mesh, refine, use_newton=None):
     closed_bcc = mesh.lattice == "bcc" and mesh.branch == "closed_pores"
     if closed_bcc:
         # Plain gradient steps and equiangulation: the start is near the state, and vertex
-        # averaging (V) drags the junction-line vertices off the hexagon edges' ends.
-        # The last gradient rounds: the symmetric state is approached slowly along the mode that
-        # moves the pore's share between the two grains (at s = 1.80, refinement 2, hessian_seek
-        # stalls with the grains' pressures 5 % apart; 4,000 more steps bring them within 0.3 %).
-        out = ["g 100;"]
+        # averaging (V) drags the junction-line vertices off the hexagon edges' ends; the
+        # junction lines are respaced after every gradient stage instead.
+        out = [RESPACE, respace(mesh), "g 100; respace;"]
         for _ in range(refine):
-            out += ["r;", "g 500;", "u;", "g 500;"]
-        out += ["u;", "g 2000;", "u;", "g 2000;"]
+            out += ["r;", "g 500; respace;", "u;", "g 500; respace;"]
+        out += ["u;", "g 2000; respace;", "u;", "g 2000; respace;"]
     elif mesh.lattice == "bcc":
         out = [relax(60)]
         for _ in range(refine):
@@ -89,13 +113,15 @@ def script(mesh, refine, use_newton=None):
     # converge in 2-3 steps where the hessian_seek rounds crawl (bcc: minutes of CPU per point; sc
     # open at refinement 2: E after the +-delta excursions 7-9e-6 off, 1.2e-6 with Newton; at
     # refinement 3 Newton takes 5 s of CPU per point, docs/surfaces.md).
-    # bcc closed pores: Newton from the gradient steps' end diverges (the state is reached, but the
-    # +-delta excursions are not); hessian_seek rounds converge in seconds at refinement 2.
+    # bcc closed pores: Newton as well, once the junction lines are respaced (before, their
+    # degenerate facets made it diverge, and gradient steps crawled).
     if use_newton is None:
-        use_newton = (mesh.lattice == "bcc" or mesh.branch == "open_pores") and not closed_bcc
+        use_newton = mesh.lattice == "bcc" or mesh.branch == "open_pores"
     settle = newton if use_newton else minimise
+    if mesh.lines and use_newton:
+        settle = lambda steps: f"g {steps}; respace; hessian; hessian; hessian; hessian;"  # noqa: E731
     out += [settle(50), settle(20)]
-    if closed_bcc:  # each excursion needs gradient steps too (the same slow mode)
+    if closed_bcc and not use_newton:  # each excursion of the line searches needs gradient steps too
         settle = lambda steps: minimise(25 * steps)  # noqa: E731
     body_p = " ".join(f'printf "P{b} %.15g\\n", body[{b}].pressure;' for b in sorted(mesh.bodies))
     out += ['printf "E0 %.15g\\n", total_energy;', body_p,
@@ -369,14 +395,17 @@ def topology_ok(mesh, verts, faces):
 
 def compute_point(lattice, branch, s, psi, refine):
     mesh = em.BUILDERS[(lattice, branch)](s, psi)
-    if branch == "open_pores":
+    if branch == "open_pores" or mesh.lines:
         # Newton steps first (cheap); where they fail the trust rules (psi = 45 sc: some states
         # blow up or stall; bcc near its branch end at 1.80-1.81, refinements 3 and 4: the +-delta
         # excursions diverge), the line-search schedule, which never raises the energy (2-20x the
         # cost). The row records the schedule it comes from.
-        row = measure(mesh, parse(run_evolver(mesh, refine, use_newton=True)), refine, "newton")
-        if row["trusted"]:
-            return row
+        try:
+            row = measure(mesh, parse(run_evolver(mesh, refine, use_newton=True)), refine, "newton")
+            if row["trusted"]:
+                return row
+        except RuntimeError:  # Newton blew the surface up until Evolver gave up (bcc closed, refinement 3)
+            pass
         return measure(mesh, parse(run_evolver(mesh, refine, use_newton=False)), refine, "seek")
     return measure(mesh, parse(run_evolver(mesh, refine)), refine, "seek")
 

@@ -18,7 +18,7 @@ import surfaces  # noqa: E402
 
 SHIPPED = os.path.join(HERE, "..", "..", "solver", "data", "psi60.csv")
 RESULTS = os.path.join(HERE, "..", "..", "results", "surfaces")
-CLOSED_R3 = os.path.join(RESULTS, "psi60-bcc-closed-r3.csv")
+CLOSED_R3 = os.path.join(RESULTS, "psi60-bcc-closed-r3-respaced.csv")
 OPEN_END_R3 = os.path.join(RESULTS, "psi60-bcc-end-r3.csv")
 # The issue's acceptance bound for a regenerated table; sc refinement 2 is within 0.06 % (1.90) and
 # 0.02 % (1.69) of the shipped values, bcc refinement 1 at 1.82 within 0.04 % (docs/surfaces.md).
@@ -57,7 +57,7 @@ class CoarsePsi60(unittest.TestCase):
     def test_bcc_closed_pores(self):
         # Past the open branch: the (111) GB fills its hexagon and meets the square GBs on its
         # edges, the pore sits at the cell vertex. Refinement 1 against refinement 3
-        # (results/surfaces/psi60-bcc-closed-r3.csv, docs/surfaces.md): X converges fast, the force
+        # (results/surfaces/psi60-bcc-closed-r3-respaced.csv, docs/surfaces.md): X converges fast, the force
         # balance (with the junction terms) must agree with the energy derivative as on trusted
         # rows, and the pressures of the two grains (symmetric by construction) must agree.
         row = surfaces.compute_point("bcc", "closed_pores", 1.79, 60.0, 1)
@@ -74,6 +74,14 @@ class CoarsePsi60(unittest.TestCase):
         row = surfaces.compute_point("bcc", "closed_pores", 1.80, 60.0, 1)
         open_r3 = {r["s"]: r for r in surfaces.read_csv(OPEN_END_R3)}["1.8000"]
         self.assertLess(float(row["energy_grain"]), float(open_r3["energy_grain"]) - 0.1)
+
+    def test_bcc_closed_pores_converge_at_1_80(self):
+        # With the junction lines respaced, refinement 2 meets the trust rules at 1.80 in seconds
+        # (before: the lines' vertices collapsed onto the pore's corners, the energy moved 4.4e-5
+        # on return after a minute of line searches, and the state lay 2e-3 higher).
+        row = surfaces.compute_point("bcc", "closed_pores", 1.80, 60.0, 2)
+        self.assertEqual(row["trusted"], 1, row)
+        self.assertLess(float(row["energy_rechange"]), surfaces.CONVERGED, row)
 
     def test_compare_matches_rows_by_s(self):
         rows = [dict(r) for r in surfaces.read_csv(SHIPPED)]
