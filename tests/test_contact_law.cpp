@@ -59,14 +59,17 @@ TEST(EquilibriumTables, InterpolantPassesThroughTrustedRows) {
   int checked = 0;
   for (const Row& r : read_rows()) {
     if (!r.trusted) continue;
-    const SurfacePoint p = (r.lattice == "sc") ? t.sc(r.s) : t.bcc(r.s);
+    // Each row on its own branch (bcc's metastable rows past the switch too), in range.
+    const SurfaceTable& lattice = (r.lattice == "sc") ? t.sc : t.bcc;
+    const SurfacePoint p = lattice.branches[r.branch == "closed_pores" ? 0 : 1](r.s);
+    EXPECT_FALSE(lattice(r.s).out_of_range) << r.lattice << " s = " << r.s;
     // Resampled spline: knots reproduced to 1e-9 relative (grid 1e-4, cubic Hermite).
     EXPECT_NEAR(p.X, r.X, 1e-9 * r.X) << r.lattice << " s = " << r.s;
     EXPECT_NEAR(p.Fhat, r.F, 1e-9 * r.F) << r.lattice << " s = " << r.s;
     EXPECT_FALSE(p.out_of_range);
     ++checked;
   }
-  EXPECT_EQ(checked, 73);  // trusted rows in psi60.csv
+  EXPECT_EQ(checked, 78);  // trusted rows in psi60.csv
 }
 
 TEST(EquilibriumTables, ScSwitchIsSpreadBetweenItsBranchRowsAndTheGapIsFlagged) {
@@ -97,18 +100,16 @@ TEST(EquilibriumTables, ScSwitchIsSpreadBetweenItsBranchRowsAndTheGapIsFlagged) 
     }
   }
   EXPECT_FALSE(t.sc(1.745).out_of_range);
-  // bcc: closed pores trusted on [1.78, 1.795], open pores from 1.81, the jump at 1.805
-  // (psi60-README.md); the gap and below 1.78 are extrapolated.
-  EXPECT_NEAR(t.bcc.s_jump(), 1.805, 1e-12);
-  EXPECT_EQ(t.bcc.switch_lo, 1.80);
+  // bcc: closed pores trusted on [1.78, 1.81], open pores from 1.80, the closed state the
+  // equilibrium up to 1.805 and the open one from 1.81 by their energies, so the switch is spread
+  // over [1.805, 1.81] where both are data (psi60-README.md); below 1.78 is extrapolated.
+  EXPECT_NEAR(t.bcc.s_jump(), 1.8075, 1e-12);
+  EXPECT_EQ(t.bcc.switch_lo, 1.805);
   EXPECT_EQ(t.bcc.switch_hi, 1.81);
-  EXPECT_FALSE(t.bcc(1.79).out_of_range);
-  EXPECT_FALSE(t.bcc(1.815).out_of_range);
-  EXPECT_TRUE(t.bcc(1.80).out_of_range);
-  EXPECT_TRUE(t.bcc(1.805).out_of_range);
+  for (double s : {1.79, 1.80, 1.805, 1.8075, 1.81, 1.815}) EXPECT_FALSE(t.bcc(s).out_of_range) << s;
   EXPECT_TRUE(t.bcc(1.775).out_of_range);
   EXPECT_GT(t.bcc.at(t.bcc.s_jump() - 1e-9, false).Fhat, 2 * t.bcc.at(t.bcc.s_jump(), false).Fhat);  // closed 9.2, open 3.9
-  EXPECT_EQ(t.bcc(1.80).Fhat, t.bcc.branches[0](1.80).Fhat);
+  EXPECT_EQ(t.bcc(1.805).Fhat, t.bcc.branches[0](1.805).Fhat);
   EXPECT_NEAR(t.bcc(1.81).Fhat, t.bcc.branches[1](1.81).Fhat, 1e-12);
   EXPECT_TRUE(t.sc(2.05).out_of_range);
 }
@@ -152,6 +153,71 @@ TEST(EquilibriumTables, BccClosedPoreBranchIsSwitchedLikeSc) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("bcc branches overlap"), std::string::npos) << e.what();
   }
+}
+
+namespace {
+// The shipped sc rows and made-up bcc rows (s, branch, F, energy_grain; X = 0.5, trusted) whose
+// branches overlap: a table of metastable states past the switch.
+struct OverlapRow {
+  double s;
+  const char* branch;
+  double F;
+  const char* energy;
+};
+std::string overlapping_bcc_table(const sinter::test::TempDir& dir, std::initializer_list<OverlapRow> bcc) {
+  std::ostringstream text;
+  text << "lattice,Z,psi_deg,s,branch,X,Fhat,trusted,energy_grain\n";
+  for (const Row& r : read_rows())
+    if (r.lattice == "sc") text << "sc,6,60.0," << r.s << "," << r.branch << "," << r.X << "," << r.F << "," << r.trusted << ",\n";
+  for (const auto& r : bcc) text << "bcc,8,60.0," << r.s << "," << r.branch << ",0.5," << r.F << ",1," << r.energy << "\n";
+  const std::string path = dir.file("overlap.csv");
+  std::ofstream(path) << text.str();
+  return path;
+}
+}  // namespace
+
+TEST(EquilibriumTables, OverlappingBranchesSwitchWhereTheirEnergiesCross) {
+  const sinter::test::TempDir tmp;
+  // Closed rows to 1.81, open rows from 1.80: the closed state is lower at 1.80 and 1.805, the
+  // open state at 1.81, so the switch is spread over [1.805, 1.81], where both branches are data.
+  const EquilibriumSurfaces t = load_equilibrium_surfaces(overlapping_bcc_table(
+      tmp, {{1.79, "closed_pores", 10.2, "8.66"}, {1.795, "closed_pores", 9.85, "8.86"},
+            {1.80, "closed_pores", 9.56, "9.06"}, {1.805, "closed_pores", 9.32, "9.25"},
+            {1.81, "closed_pores", 9.12, "9.43"}, {1.80, "open_pores", 4.10, "9.23"},
+            {1.805, "open_pores", 3.93, "9.31"}, {1.81, "open_pores", 3.78, "9.38"},
+            {1.82, "open_pores", 3.52, ""}, {1.83, "open_pores", 3.32, ""}}));
+  EXPECT_EQ(t.bcc.switch_lo, 1.805);
+  EXPECT_EQ(t.bcc.switch_hi, 1.81);
+  const SurfaceBranch &closed = t.bcc.branches[0], &open = t.bcc.branches[1];
+  EXPECT_EQ(closed.hi(), 1.81);  // each branch keeps its metastable rows
+  EXPECT_EQ(open.lo(), 1.80);
+  // The ramp: the closed branch's knot at 1.805, the open one's at 1.81 (knots to 1e-9 relative,
+  // as the shipped rows), their mean between (to rounding), and nothing read outside a branch's rows.
+  EXPECT_NEAR(t.bcc(1.805).Fhat, 9.32, 1e-9 * 9.32);
+  EXPECT_NEAR(t.bcc(1.81).Fhat, 3.78, 1e-9 * 3.78);
+  EXPECT_NEAR(t.bcc(1.8075).Fhat, 0.5 * (closed(1.8075).Fhat + open(1.8075).Fhat), 1e-12);
+  for (double s : {1.80, 1.805, 1.806, 1.8075, 1.809, 1.81, 1.815}) EXPECT_FALSE(t.bcc(s).out_of_range) << s;
+  EXPECT_NEAR(t.bcc.at(1.8, false).Fhat, 9.56, 1e-9 * 9.56);  // as a jump: closed below 1.8075
+  EXPECT_NEAR(t.bcc.at(1.81, false).Fhat, 3.78, 1e-9 * 3.78);
+
+  // Refused: common rows without both energies, and energies that cross more than once.
+  auto refused = [&](std::initializer_list<OverlapRow> rows, const std::string& what) {
+    try {
+      load_equilibrium_surfaces(overlapping_bcc_table(tmp, rows));
+      ADD_FAILURE() << "no error for " << what;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("overlap.csv"), std::string::npos) << e.what();
+    }
+  };
+  refused({{1.79, "closed_pores", 10.2, "8.66"}, {1.80, "closed_pores", 9.56, "9.06"},
+           {1.81, "closed_pores", 9.12, "9.43"}, {1.80, "open_pores", 4.10, ""},
+           {1.81, "open_pores", 3.78, "9.38"}, {1.82, "open_pores", 3.52, ""}},
+          "bcc branches overlap at s = 1.8 without energy_grain");
+  refused({{1.79, "closed_pores", 10.2, "8.66"}, {1.80, "closed_pores", 9.56, "9.30"},
+           {1.81, "closed_pores", 9.12, "9.30"}, {1.80, "open_pores", 4.10, "9.23"},
+           {1.81, "open_pores", 3.78, "9.38"}, {1.82, "open_pores", 3.52, ""}},
+          "energies do not cross once (closed-pore equilibrium up to s = 1.81, open-pore from s = 1.8)");
 }
 
 TEST(EquilibriumTables, LinearExtrapolationBeyondTheEnds) {

@@ -51,10 +51,10 @@ TEST(OutOfRangeClasses, AddUpToTheRunsTotal) {
     EXPECT_GT(c.held, 0);
     EXPECT_GT(c.below_bcc, 0);
     if (variant == ModelVariant::constant_z8) {
-      // Z = 8 reads bcc alone: sc's range cannot count; `other` is then bcc's gap between its
-      // closed- and open-pore branches (psi60: 1.795 to 1.81).
+      // Z = 8 reads bcc alone: sc's range cannot count, and psi60's bcc branches are both data
+      // across their switch (1.805 to 1.81), so no gap between them can count either.
       EXPECT_EQ(c.below_sc, 0);
-      EXPECT_GT(c.other, 0);
+      EXPECT_EQ(c.other, 0);
     } else {
       EXPECT_GT(c.below_sc, 0);
     }

@@ -146,6 +146,10 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
   std::map<std::string, std::pair<double, double>> all_s;  // s range of every row, trusted or not
   for (const char* k : {"sc/closed_pores", "sc/open_pores", "bcc/closed_pores", "bcc/open_pores"})
     all_s[k] = {1e9, -1e9};
+  // Every row's energy per grain where the table has the column (blank: none): where both branches
+  // have rows at one s, the lower energy says which state is the equilibrium there.
+  std::map<std::string, std::map<double, double>> energy;  // key -> s -> energy_grain (NaN: blank)
+  const bool has_energy = col.count("energy_grain") != 0;
   for (int lineno = 2; std::getline(in, line); ++lineno) {
     if (line.empty()) continue;
     std::vector<std::string> f;
@@ -174,6 +178,8 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
     auto& range = all_s[key];
     range.first = std::min(range.first, num("s"));
     range.second = std::max(range.second, num("s"));
+    const bool energy_given = has_energy && col["energy_grain"] < static_cast<int>(f.size()) && !get("energy_grain").empty();
+    energy[key][num("s")] = energy_given ? num("energy_grain") : std::nan("");
     if (num("trusted") != 1) continue;
     psi = num("psi_deg");
     Rows& r = rows[get("lattice") + "/" + get("branch")];
@@ -193,13 +199,44 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
     if (rows.count(name + "/closed_pores")) {
       t.branches.push_back(branch(name + "/closed_pores"));
       t.branches.push_back(branch(name + "/open_pores"));
-      // The branch switch lies between the last closed-pore row and the first open-pore row of
-      // the data, trusted or not (psi60 sc: 1.71 and 1.72, so s_jump = 1.715 as its README states):
-      // the table's rows say which branch is the equilibrium at each s, and nothing in between.
-      t.switch_lo = all_s[name + "/closed_pores"].second;
-      t.switch_hi = all_s[name + "/open_pores"].first;
-      if (!(t.switch_lo <= t.switch_hi && t.s_jump() > t.branches[0].hi() - 1e-12 && t.s_jump() < t.branches[1].lo()))
-        throw InputError(path + ": " + name + " branches overlap in s");
+      // The branch switch lies between the last s where the closed-pore state is the equilibrium
+      // and the first where the open-pore state is, rows trusted or not (psi60 sc: 1.71 and 1.72,
+      // so s_jump = 1.715 as its README states): the table's rows say which branch is the
+      // equilibrium at each s, and nothing in between. Where the branches' rows overlap (a
+      // metastable state past the switch, computed so that each branch is data across the ramp),
+      // the lower energy per grain says which state is the equilibrium at each common s.
+      const std::string closed = name + "/closed_pores", open = name + "/open_pores";
+      t.switch_lo = all_s[closed].second;
+      t.switch_hi = all_s[open].first;
+      auto text = [](double v) {
+        std::ostringstream o;
+        o << v;
+        return o.str();
+      };
+      const bool overlap = t.switch_lo > t.switch_hi;
+      if (overlap) {
+        double lo = -1e9, hi = 1e9;
+        for (const auto& [s, e] : energy[closed]) {
+          const auto other = energy[open].find(s);
+          if (other != energy[open].end() && !(std::isfinite(e) && std::isfinite(other->second)))
+            throw InputError(path + ": " + name + " branches overlap at s = " + text(s) +
+                             " without energy_grain on both rows to say which is the equilibrium");
+          if (other == energy[open].end() || e < other->second) lo = std::max(lo, s);
+        }
+        for (const auto& [s, e] : energy[open]) {
+          const auto other = energy[closed].find(s);
+          if (other == energy[closed].end() || e < other->second) hi = std::min(hi, s);
+        }
+        t.switch_lo = lo, t.switch_hi = hi;
+        if (!(lo < hi))
+          throw InputError(path + ": " + name + " branches overlap in s and their energies do not cross once (closed-pore "
+                           "equilibrium up to s = " + text(lo) + ", open-pore from s = " + text(hi) + ")");
+      }
+      // Without overlap, no trusted row lies across the switch; with it, each branch's trusted rows
+      // must reach the switch from its own side.
+      const bool ordered = overlap ? t.branches[0].lo() < t.s_jump() && t.s_jump() < t.branches[1].hi()
+                                   : t.s_jump() > t.branches[0].hi() - 1e-12 && t.s_jump() < t.branches[1].lo();
+      if (!(t.switch_lo <= t.switch_hi && ordered)) throw InputError(path + ": " + name + " branches overlap in s");
     } else {
       t.branches.push_back(branch(name + "/open_pores"));
     }

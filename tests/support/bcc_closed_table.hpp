@@ -1,7 +1,8 @@
 #pragma once
-// The shipped psi60 table with its bcc closed-pore rows replaced by three made-up ones below its
-// first open-pore row (1.81): bcc's two branches then switch at (1.785 + 1.81) / 2 = 1.7975. The
-// rows' values are arbitrary (not surfaces); tests read them back.
+// The shipped psi60 table with its bcc closed-pore rows (and its metastable open-pore rows below
+// 1.81) replaced by three made-up closed-pore ones below its open-pore row at 1.81: bcc's two
+// branches then switch at (1.785 + 1.81) / 2 = 1.7975. The rows' values are arbitrary (not
+// surfaces); tests read them back.
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -20,8 +21,11 @@ inline constexpr double kBccClosedJump = 1.7975;
 inline std::string table_with_bcc_closed_rows(const TempDir& dir) {
   std::ifstream in(shipped_table_path(60));
   std::stringstream text;
+  // bcc rows go but the open-pore ones from 1.81 (the table's metastable open rows below go too).
   for (std::string line; std::getline(in, line);)
-    if (line.rfind("bcc,8,60.0,", 0) != 0 || line.find(",closed_pores,") == std::string::npos) text << line << "\n";
+    if (line.rfind("bcc,8,60.0,", 0) != 0 ||
+        (line.find(",open_pores,") != std::string::npos && std::stod(line.substr(11)) >= 1.8099))
+      text << line << "\n";
   for (const auto& r : kBccClosedRows)
     text << "bcc,8,60.0," << r.s << ",closed_pores," << r.X << "," << r.F << ",,,,1,,\n";
   const std::string path = dir.file("psi60-bcc-closed.csv");

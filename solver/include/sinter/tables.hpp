@@ -9,7 +9,10 @@
 //    the force between the last closed-pore row and the first open-pore row of the data (1.71
 //    and 1.72); the switch is spread linearly over that interval (the data do not place it
 //    closer), or kept as a jump at its midpoint s_jump = 1.715 (model.branch_switch = jump);
-//    a table may give bcc a closed-pore branch too, switched the same way;
+//    a table may give bcc a closed-pore branch too, switched the same way; where a table's
+//    branches overlap (metastable rows past the switch), the lower energy_grain at each common s
+//    says which is the equilibrium, and the switch lies between the last closed and the first
+//    open equilibrium;
 //  - beyond a branch's trusted range the value is extrapolated linearly with the end slope and
 //    the evaluation is flagged out of range (counted by the caller); below s = kHoldBelowS the
 //    value is held at its extrapolation there (an overlap of half R* and more: no neck left).
