@@ -66,14 +66,15 @@ def relax(rounds):
 
 
 RESPACE = """procedure respace_line(integer qa, integer ja, integer ca, integer cb) {
-  local nn, da, cnt, tt;
+  local nn, da, db, cnt, tt;
   nn := 0;
   foreach vertex va where va.on_constraint ca and va.on_constraint cb and va.id != qa and va.id != ja do nn += 1;
   foreach vertex va where va.on_constraint ca and va.on_constraint cb and va.id != qa and va.id != ja do {
     da := (va.x - vertex[qa].x)^2 + (va.y - vertex[qa].y)^2 + (va.z - vertex[qa].z)^2;
     cnt := 1;
     foreach vertex vb where vb.on_constraint ca and vb.on_constraint cb and vb.id != qa and vb.id != ja do {
-      if (vb.x - vertex[qa].x)^2 + (vb.y - vertex[qa].y)^2 + (vb.z - vertex[qa].z)^2 < da then cnt += 1 };
+      db := (vb.x - vertex[qa].x)^2 + (vb.y - vertex[qa].y)^2 + (vb.z - vertex[qa].z)^2;
+      if db < da or (db == da and vb.id < va.id) then cnt += 1 };  // coincident vertices: by id
     tt := cnt / (nn + 1);
     va.x := vertex[qa].x + tt * (vertex[ja].x - vertex[qa].x);
     va.y := vertex[qa].y + tt * (vertex[ja].y - vertex[qa].y);
