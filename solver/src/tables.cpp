@@ -52,6 +52,13 @@ std::pair<double, double> hermite_at(const std::vector<double>& x, const std::ve
   return {v, d};
 }
 
+// A number as the tables and messages write it (1.805, 60).
+std::string number_text(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
 }  // namespace
 
 SurfaceBranch::SurfaceBranch(const std::vector<double>& s, const std::vector<double>& X,
@@ -208,18 +215,13 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
       const std::string closed = name + "/closed_pores", open = name + "/open_pores";
       t.switch_lo = all_s[closed].second;
       t.switch_hi = all_s[open].first;
-      auto text = [](double v) {
-        std::ostringstream o;
-        o << v;
-        return o.str();
-      };
       const bool overlap = t.switch_lo > t.switch_hi;
       if (overlap) {
         double lo = -1e9, hi = 1e9;
         for (const auto& [s, e] : energy[closed]) {
           const auto other = energy[open].find(s);
           if (other != energy[open].end() && !(std::isfinite(e) && std::isfinite(other->second)))
-            throw InputError(path + ": " + name + " branches overlap at s = " + text(s) +
+            throw InputError(path + ": " + name + " branches overlap at s = " + number_text(s) +
                              " without energy_grain on both rows to say which is the equilibrium");
           if (other == energy[open].end() || e < other->second) lo = std::max(lo, s);
         }
@@ -230,7 +232,7 @@ EquilibriumSurfaces load_equilibrium_surfaces(const std::string& path) {
         t.switch_lo = lo, t.switch_hi = hi;
         if (!(lo < hi))
           throw InputError(path + ": " + name + " branches overlap in s and their energies do not cross once (closed-pore "
-                           "equilibrium up to s = " + text(lo) + ", open-pore from s = " + text(hi) + ")");
+                           "equilibrium up to s = " + number_text(lo) + ", open-pore from s = " + number_text(hi) + ")");
       }
       // Without overlap, no trusted row lies across the switch; with it, each branch's trusted rows
       // must reach the switch from its own side.
@@ -256,12 +258,6 @@ std::string data_dir() {
   return env ? env : SINTER_DATA_DIR;
 }
 
-std::string angle_text(double psi) {
-  std::ostringstream o;
-  o << psi;
-  return o.str();
-}
-
 }  // namespace
 
 std::vector<double> shipped_dihedral_angles() {
@@ -274,7 +270,7 @@ std::vector<double> shipped_dihedral_angles() {
     try {
       std::size_t used = 0;
       const double v = std::stod(num, &used);
-      if (used == num.size() && angle_text(v) == num) out.push_back(v);
+      if (used == num.size() && number_text(v) == num) out.push_back(v);
     } catch (const std::logic_error&) {
     }
   }
@@ -286,15 +282,15 @@ std::string shipped_table_path(double psi_deg) {
   const auto angles = shipped_dihedral_angles();
   if (std::find(angles.begin(), angles.end(), psi_deg) == angles.end()) {
     std::string list;
-    for (double a : angles) list += (list.empty() ? "" : ", ") + angle_text(a);
-    throw InputError("material.dihedral_psi_deg = " + angle_text(psi_deg) +
+    for (double a : angles) list += (list.empty() ? "" : ", ") + number_text(a);
+    throw InputError("material.dihedral_psi_deg = " + number_text(psi_deg) +
                      ": no equilibrium-surface table ships for this half dihedral angle (shipped: " +
                      (list.empty() ? "none" : list) + " degrees, in " + data_dir() +
                      "). Values between shipped angles are refused, not interpolated (the error of "
                      "interpolating is not measured); make a table with tools/surfaces/surfaces.py "
                      "(docs/surfaces.md) and pass it as model.table_path.");
   }
-  return data_dir() + "/psi" + angle_text(psi_deg) + ".csv";
+  return data_dir() + "/psi" + number_text(psi_deg) + ".csv";
 }
 
 const EquilibriumSurfaces& shipped_equilibrium_surfaces(double psi_deg) {
@@ -306,8 +302,8 @@ const EquilibriumSurfaces& shipped_equilibrium_surfaces(double psi_deg) {
     const std::string path = shipped_table_path(psi_deg);
     auto t = std::make_unique<EquilibriumSurfaces>(load_equilibrium_surfaces(path));
     if (t->psi_deg != psi_deg)
-      throw InputError(path + ": psi_deg column says " + angle_text(t->psi_deg) + ", file name says " +
-                       angle_text(psi_deg));
+      throw InputError(path + ": psi_deg column says " + number_text(t->psi_deg) + ", file name says " +
+                       number_text(psi_deg));
     slot = std::move(t);
   }
   return *slot;

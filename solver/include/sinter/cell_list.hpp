@@ -100,7 +100,7 @@ void CellList::for_each_cell_near(int c, const double* offset, double range, F&&
   };
   const bool cull = range < kAllCells;
   const bool distinct = images_by_cell();
-  int seen[343];  // (2 subdivisions + 1)^3 at most; only filled when cells repeat
+  int seen[343];  // (2 * 3 subdivisions + 1)^3 at most; only filled when cells repeat
   int nseen = 0;
   auto wrap = [n](int a) { return a < 0 ? 1 : (a >= n ? -1 : 0); };
   auto index = [n](int a, int w) {
